@@ -1,0 +1,1 @@
+"""Default assets (the fish bundle) and synthetic footage with known ground truth."""

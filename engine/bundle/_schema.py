@@ -1,0 +1,102 @@
+"""Schemas of the engine's file kinds: sprite bundles and video textures.
+
+``FORMAT.md`` beside this module documents the same fields for readers in other
+languages; keep the two in step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._container import ArraySpec, Schema
+
+
+def _check_csr(meta, arrays, dims):
+    """Edges are stored as CSR: ``edge_offsets[i]:edge_offsets[i+1]`` are sprite i's."""
+    offsets = arrays.get("edge_offsets")
+    if offsets is None:
+        return None
+    n = dims.get("N")
+    if n is not None and offsets.shape[0] != n + 1:
+        return f"array 'edge_offsets' has {offsets.shape[0]} entries, expected N+1 = {n + 1}"
+    e = dims.get("E")
+    if offsets[0] != 0 or (e is not None and offsets[-1] != e):
+        return f"array 'edge_offsets' must start at 0 and end at the edge count {e}"
+    steps = np.diff(offsets)
+    if (steps < 0).any():
+        return "array 'edge_offsets' is not non-decreasing"
+    if (steps == 0).any():
+        i = int(np.argmax(steps == 0))
+        return f"sprite {i} has no successor (a walk would dead-end there)"
+    return None
+
+
+def _check_levels(meta, arrays, dims):
+    blend = meta.get("blend_frames")
+    levels = dims.get("L")
+    if levels is not None and blend is not None and levels != int(blend) + 1:
+        return f"value_direction has {levels} blend levels, expected blend_frames+1 = {blend + 1}"
+    directions = arrays.get("directions")
+    if directions is not None and directions.size:
+        if (np.diff(directions) <= 0).any() or directions[0] < 0 or directions[-1] >= 2 * np.pi:
+            return "array 'directions' must be increasing angles in [0, 2*pi)"
+    alpha = meta.get("alpha")
+    if alpha is not None and not (0.0 < float(alpha) < 1.0):
+        return f"discount alpha = {alpha} is outside (0, 1)"
+    return None
+
+
+_EDGES = {
+    "edge_offsets": ArraySpec("<i8", ("N1",), nonnegative=True,
+                              doc="CSR row offsets: out-edges of sprite i are "
+                                  "edge_offsets[i]:edge_offsets[i+1]"),
+    "edge_target": ArraySpec("<i4", ("E",), index_of="N", doc="successor sprite of each edge"),
+    "edge_cost": ArraySpec("<f4", ("E",), finite=True, nonnegative=True,
+                           doc="transition cost C[i->j]**p of each edge"),
+}
+
+BUNDLE_SCHEMA = Schema(
+    kind="bundle",
+    required_meta=("fps", "tile", "alpha", "sigma", "blend_frames", "tile_scale"),
+    arrays={
+        "tiles": ArraySpec("|u1", ("N", "T", "T", 4),
+                           doc="premultiplied RGBA tiles, perspective-corrected"),
+        "tile_bounds": ArraySpec("<u2", ("N", 4),
+                                 doc="opaque bounds of each tile: x0, y0, x1, y1 (exclusive)"),
+        "velocity": ArraySpec("<f4", ("N", 2), finite=True,
+                              doc="world units per frame in the motion plane (x right, y up)"),
+        "depth": ArraySpec("<f4", ("N",), finite=True, doc="relative depth in the footage"),
+        "scale": ArraySpec("<f4", ("N",), finite=True, doc="tile px per source px applied"),
+        "run": ArraySpec("<i4", ("N",), nonnegative=True, doc="run id in the footage"),
+        "frame": ArraySpec("<i4", ("N",), nonnegative=True, doc="source frame index"),
+        "mirrored": ArraySpec("|u1", ("N",), doc="1 if the tile is a mirrored copy"),
+        "source_index": ArraySpec("<i4", ("N",), nonnegative=True,
+                                  doc="index of the sprite in the .sprites file"),
+        **_EDGES,
+        "directions": ArraySpec("<f4", ("D",), finite=True,
+                                doc="compass angles in radians, 0 = +x (east), counter-clockwise"),
+        "direction_cost": ArraySpec("<f4", ("D", "N"), finite=True, nonnegative=True,
+                                    doc="delta * |angle(v_j) - theta| per direction and sprite"),
+        "value_direction": ArraySpec("<f4", ("D", "L", "N"), finite=True, nonnegative=True,
+                                     doc="V^n_theta[j] = min_k F^n_theta[j->k], n = 0..blend_frames"),
+        "value_free": ArraySpec("<f4", ("N",), finite=True, nonnegative=True,
+                                doc="free-play value V[j] = min_k F[j->k]"),
+        "background": ArraySpec("|u1", ("H", "W", 3), required=False,
+                                doc="background plate of the footage, RGB"),
+    },
+    checks=(_check_csr, _check_levels),
+)
+
+TEXTURE_SCHEMA = Schema(
+    kind="texture",
+    required_meta=("fps", "alpha", "sigma"),
+    arrays={
+        "frames": ArraySpec("|u1", ("N", "H", "W", 3), doc="RGB frames of the clip"),
+        **_EDGES,
+        "value": ArraySpec("<f4", ("N",), finite=True, nonnegative=True,
+                           doc="future cost V[j] = min_k F[j->k]"),
+        "symmetry": ArraySpec("<f4", ("N",), required=False, finite=True, nonnegative=True,
+                              doc="reversal probability at each frame (0 = never reverse)"),
+    },
+    checks=(_check_csr,),
+)

@@ -1,0 +1,30 @@
+"""Running a subcommand: user errors become one line on stderr and a non-zero exit."""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import VspriteError
+
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+def run_command(func, args, prog: str = "vsprite") -> int:
+    """Call ``func(args)``; map user errors and Ctrl-C to exit codes.
+
+    ``VspriteError`` prints ``prog: error: MESSAGE`` and returns 2. ``KeyboardInterrupt``
+    prints one line and returns 130; outputs are written atomically, so nothing
+    half-written is left behind. Any other exception is a bug and propagates.
+    """
+    try:
+        return int(func(args) or 0)
+    except VspriteError as exc:
+        message = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"{prog}: error: {message}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `vsprite inspect x --json | head`
+        return 0

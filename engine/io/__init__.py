@@ -1,0 +1,6 @@
+"""Writing files: atomic outputs, and video/GIF/PNG-folder writers."""
+
+from ._atomic import atomic_output, check_output_path
+from ._video_writer import VideoWriter, open_video_writer
+
+__all__ = ["atomic_output", "check_output_path", "VideoWriter", "open_video_writer"]

@@ -1,0 +1,4 @@
+"""Offline stages: footage -> sprites (extract) -> sprite bundle (build).
+
+``precompute`` may import ``engine`` (for the file format); never the reverse.
+"""

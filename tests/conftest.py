@@ -1,0 +1,60 @@
+"""Shared fixtures: real sample footage (OpenCV's clips) and a scratch folder."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_OPENCV_DATA = "usr/share/doc/opencv-doc/examples/data"
+_CACHE = ROOT / ".cache" / "opencv-doc"
+
+
+def _find_opencv_sample(name: str) -> Path | None:
+    candidates = []
+    if os.environ.get("VSPRITE_OPENCV_DATA"):
+        candidates.append(Path(os.environ["VSPRITE_OPENCV_DATA"]) / name)
+    candidates += [Path("/") / _OPENCV_DATA / name, _CACHE / _OPENCV_DATA / name]
+    for path in candidates:
+        if path.is_file():
+            return path
+    return None
+
+
+def _fetch_opencv_doc() -> None:
+    """Download Debian's opencv-doc and unpack it (no install) into .cache/."""
+    if shutil.which("apt-get") is None or shutil.which("dpkg") is None:
+        return
+    _CACHE.mkdir(parents=True, exist_ok=True)
+    try:
+        subprocess.run(["apt-get", "download", "opencv-doc"], cwd=_CACHE.parent, check=True,
+                       capture_output=True, timeout=300)
+        for deb in _CACHE.parent.glob("opencv-doc_*.deb"):
+            subprocess.run(["dpkg", "-x", str(deb), str(_CACHE)], check=True, timeout=300)
+            deb.unlink()
+    except (subprocess.SubprocessError, OSError):
+        pass
+
+
+@pytest.fixture(scope="session")
+def opencv_sample():
+    """Return a function ``name -> Path`` for OpenCV's sample clips (vtest.avi, tree.avi).
+
+    The clips come from Debian's ``opencv-doc`` package; ``.ci/run`` fetches it, and
+    this fixture fetches it too when it is missing. The clips are never committed.
+    """
+
+    def get(name: str) -> Path:
+        path = _find_opencv_sample(name)
+        if path is None:
+            _fetch_opencv_doc()
+            path = _find_opencv_sample(name)
+        if path is None:
+            pytest.skip(f"OpenCV sample {name} not available (Debian package opencv-doc)")
+        return path
+
+    return get

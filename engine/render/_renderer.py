@@ -1,0 +1,433 @@
+"""The billboard renderer: sprites as instanced camera-facing quads in a 3D scene."""
+
+from __future__ import annotations
+
+from importlib.resources import files
+
+import moderngl
+import numpy as np
+
+from ..errors import VspriteError
+from ._atlas import TileAtlas
+from ._camera import Camera
+from ._layers import ImageLayer, Shadows, TextOverlay
+
+#: Per-instance data, uploaded once per frame: 24 bytes per sprite.
+INSTANCE_DTYPE = np.dtype([("position", "<f4", (3,)), ("scale", "<f4"), ("mirror", "<f4"),
+                           ("tile", "<i4")])
+_INSTANCE_FORMAT = "3f 1f 1f 1i /i"
+_INSTANCE_ATTRS = ("in_position", "in_scale", "in_mirror", "in_tile")
+
+
+def load_shader(name: str) -> str:
+    """Source of ``engine/render/shaders/NAME.glsl``."""
+    return (files("engine.render") / "shaders" / f"{name}.glsl").read_text(encoding="utf-8")
+
+
+def create_headless_context(backend: str = "egl"):
+    """A standalone OpenGL 3.3+ context with no window (EGL by default).
+
+    Raises
+    ------
+    VspriteError
+        If no such context can be created (no EGL driver), in one line.
+    """
+    try:
+        return moderngl.create_standalone_context(require=330, backend=backend)
+    except Exception as exc:  # moderngl raises plain Exception subclasses here
+        raise VspriteError(f"cannot create a headless OpenGL context ({backend}): "
+                           f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
+            from None
+
+
+def read_framebuffer(fbo, size=None) -> np.ndarray:
+    """Pixels of ``fbo`` as an ``(H, W, 3)`` uint8 array, top row first."""
+    w, h = fbo.size if size is None else size
+    data = fbo.read(viewport=(0, 0, w, h), components=3, alignment=1)
+    return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3)[::-1].copy()
+
+
+def _set(prog, name, value):
+    """Set a uniform if the compiler kept it (unused uniforms are optimised away)."""
+    try:
+        member = prog[name]
+    except KeyError:
+        return
+    if isinstance(value, np.ndarray):
+        member.write(value.astype("f4").tobytes())
+    else:
+        member.value = value
+
+
+def _gl_matrix(m: np.ndarray) -> np.ndarray:
+    """Row-major numpy matrix -> column-major float32 for GLSL ``mat4``."""
+    return np.ascontiguousarray(m.T, dtype=np.float32)
+
+
+class _PageBatch:
+    """Instance buffer and vertex arrays of one texture page."""
+
+    def __init__(self, ctx, programs, quad, capacity: int):
+        self.capacity = max(64, int(capacity))
+        self.buffer = ctx.buffer(reserve=self.capacity * INSTANCE_DTYPE.itemsize, dynamic=True)
+        sprite_prog, shadow_prog = programs
+        self.vao = ctx.vertex_array(sprite_prog, [
+            (quad, "2f", "in_corner"),
+            (self.buffer, _INSTANCE_FORMAT, *_INSTANCE_ATTRS),
+        ])
+        self.shadow_vao = ctx.vertex_array(shadow_prog, [
+            (quad, "2f", "in_corner"),
+            (self.buffer, _INSTANCE_FORMAT, *_INSTANCE_ATTRS),
+        ])
+        self.count = 0
+
+    def upload(self, instances: np.ndarray) -> None:
+        self.count = len(instances)
+        if self.count:
+            self.buffer.orphan()  # let the driver hand us fresh storage (no stall)
+            self.buffer.write(instances)
+
+    def release(self):
+        self.vao.release()
+        self.shadow_vao.release()
+        self.buffer.release()
+
+
+class Renderer:
+    """Draws sprites of one bundle as billboards, with background, shadows and foreground.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        A headless context (:func:`create_headless_context`) or a window's.
+    bundle : engine.bundle.Bundle
+        Supplies ``tiles`` (premultiplied RGBA), ``tile_bounds``, ``tile_scale`` and
+        optionally the ``background`` plate. The billboard of a sprite is
+        ``tile_size / tile_scale`` world units wide (times its per-instance scale).
+    size : (int, int) or None
+        Size of the renderer's own offscreen framebuffer, ``(width, height)``. ``None``
+        (e.g. when drawing only into a window) allocates it on the first offscreen
+        :meth:`render`, at the camera's size.
+    background : None, colour, image, "plate" or ImageLayer
+        ``None``: the clear colour; an ``(r, g, b)`` tuple of 0..1 floats: that clear
+        colour; an ``(H, W, 3|4)`` uint8 image: a screen-filling layer (``fit="cover"``);
+        ``"plate"``: the bundle's background plate the same way; an
+        :class:`ImageLayer` for full control (e.g. placed in the world).
+    foreground : None, image or ImageLayer
+        Drawn over the sprites: an RGBA image (straight alpha) over the whole
+        viewport, or an :class:`ImageLayer` placed in the world at a depth.
+    shadows : None, bool, float or Shadows
+        Soft shadows on a ground plane: ``True`` for the floor ``y = 0``, a float for
+        the floor height, or a :class:`Shadows` for full control.
+    clear_color : (r, g, b)
+        Colour behind everything, 0..1 floats.
+    alpha_cutoff : float
+        Fragments with (premultiplied) alpha below this are discarded and write no depth.
+    crop : bool
+        Crop each quad to its tile's opaque bounds (saves fill rate). The bounds
+        also size the shadows.
+    max_layers : int, optional
+        Layers per texture page (default ``GL_MAX_ARRAY_TEXTURE_LAYERS``).
+    mipmaps : bool
+        Mipmapped, trilinear sampling of tiles (default).
+    """
+
+    def __init__(self, ctx, bundle, size=(1280, 720), background=None, foreground=None,
+                 shadows=None, clear_color=(0.0, 0.0, 0.0), alpha_cutoff: float = 0.1,
+                 crop: bool = True, max_layers: int | None = None, mipmaps: bool = True):
+        self.ctx = ctx
+        self.bundle = bundle
+        self.tile_size = int(bundle.tiles.shape[1])
+        self.tile_scale = float(bundle.tile_scale)
+        if not self.tile_scale > 0:
+            raise VspriteError(f"bundle tile_scale must be positive, got {self.tile_scale}")
+        self.world_size = self.tile_size / self.tile_scale
+        self.clear_color = tuple(float(c) for c in clear_color)
+        self.alpha_cutoff = float(alpha_cutoff)
+        self.crop = bool(crop)
+        self.atlas = TileAtlas(ctx, bundle.tiles, getattr(bundle, "tile_bounds", None),
+                               max_layers=max_layers, mipmaps=mipmaps)
+        self.background = self._background_layer(background)
+        self.foreground = self._foreground_layer(foreground)
+        self.shadows = self._shadow_style(shadows)
+        self.overlay = TextOverlay()
+
+        self._sprite_prog = ctx.program(vertex_shader=load_shader("billboard.vert"),
+                                        fragment_shader=load_shader("billboard.frag"))
+        self._shadow_prog = ctx.program(vertex_shader=load_shader("shadow.vert"),
+                                        fragment_shader=load_shader("shadow.frag"))
+        self._image_prog = ctx.program(vertex_shader=load_shader("image.vert"),
+                                       fragment_shader=load_shader("image.frag"))
+        corners = np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype=np.float32)
+        self._quad = ctx.buffer(corners.tobytes())
+        self._image_vao = ctx.vertex_array(self._image_prog, [(self._quad, "2f", "in_corner")])
+        self._batches = [_PageBatch(ctx, (self._sprite_prog, self._shadow_prog), self._quad, 64)
+                         for _ in range(self.atlas.n_pages)]
+        self._instances = np.zeros(0, dtype=INSTANCE_DTYPE)
+        self.fbo = None
+        self.size = None
+        if size is not None:
+            self.resize(size)
+
+    # -- configuration ------------------------------------------------------------
+    def _background_layer(self, background):
+        if background is None:
+            return None
+        if isinstance(background, ImageLayer):
+            return background
+        if isinstance(background, str):
+            if background != "plate":
+                raise VspriteError(f"unknown background {background!r}; use 'plate', an image "
+                                   f"or a colour")
+            plate = getattr(self.bundle, "background", None)
+            if plate is None:
+                raise VspriteError("background='plate': this bundle has no background plate")
+            return ImageLayer(plate, fit="cover")
+        if isinstance(background, (tuple, list)) and len(background) in (3, 4) \
+                and not isinstance(background[0], (list, tuple, np.ndarray)):
+            self.clear_color = tuple(float(c) for c in background[:3])
+            return None
+        return ImageLayer(background, fit="cover")
+
+    @staticmethod
+    def _foreground_layer(foreground):
+        if foreground is None or isinstance(foreground, ImageLayer):
+            return foreground
+        return ImageLayer(foreground, fit="stretch")
+
+    @staticmethod
+    def _shadow_style(shadows):
+        if shadows is None or shadows is False:
+            return None
+        if shadows is True:
+            return Shadows()
+        if isinstance(shadows, Shadows):
+            return shadows
+        return Shadows(ground_y=float(shadows))
+
+    def resize(self, size) -> None:
+        """Resize the offscreen framebuffer to ``(width, height)``."""
+        w, h = int(size[0]), int(size[1])
+        if w <= 0 or h <= 0:
+            raise VspriteError(f"render size must be positive, got {w}x{h}")
+        if self.size == (w, h):
+            return
+        if self.fbo is not None:
+            for att in (*self.fbo.color_attachments, self.fbo.depth_attachment):
+                att.release()
+            self.fbo.release()
+        self.fbo = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer((w, h), 4)],
+                                        depth_attachment=self.ctx.depth_renderbuffer((w, h)))
+        self.size = (w, h)
+
+    def camera(self, **kwargs) -> Camera:
+        """A :class:`Camera` with this renderer's size (other arguments as Camera's)."""
+        if self.size is not None:
+            kwargs.setdefault("size", self.size)
+        return Camera(**kwargs)
+
+    # -- per-frame work -----------------------------------------------------------
+    def _pack(self, camera, positions, sprite_ids, scale, mirror):
+        """Sort back to front, group by page, and fill the page instance buffers."""
+        positions = np.asarray(positions, dtype=np.float32)
+        ids = np.asarray(sprite_ids)
+        n = len(ids)
+        if positions.shape != (n, 3):
+            raise ValueError(f"positions must be (n, 3) for {n} sprite ids, got {positions.shape}")
+        if n == 0:
+            for batch in self._batches:
+                batch.count = 0
+            return
+        lo, hi = int(ids.min()), int(ids.max())
+        if lo < 0 or hi >= self.atlas.n_tiles:
+            raise ValueError(f"sprite ids must be in 0..{self.atlas.n_tiles - 1}, got {lo}..{hi}")
+
+        # Back to front: the largest view depth first.
+        depth = positions @ camera.forward.astype(np.float32)
+        order = np.argsort(-depth)
+        pages = self.atlas.n_pages
+        if pages > 1:
+            page = ids[order] // self.atlas.layers_per_page
+            order = order[np.argsort(page, kind="stable")]
+            counts = np.bincount(ids // self.atlas.layers_per_page, minlength=pages)
+        else:
+            counts = np.array([n])
+
+        if len(self._instances) < n:
+            self._instances = np.zeros(max(n, 2 * len(self._instances)), dtype=INSTANCE_DTYPE)
+        inst = self._instances[:n]
+        inst["position"] = positions[order]
+        inst["tile"] = ids[order]
+        inst["scale"] = 1.0 if scale is None else np.asarray(scale, dtype=np.float32)[order]
+        inst["mirror"] = 0.0 if mirror is None else np.asarray(mirror, dtype=np.float32)[order]
+
+        start = 0
+        for p, batch in enumerate(self._batches):
+            count = int(counts[p])
+            if count > batch.capacity:
+                batch.release()
+                batch = self._batches[p] = _PageBatch(
+                    self.ctx, (self._sprite_prog, self._shadow_prog), self._quad, 2 * count)
+            batch.upload(inst[start:start + count])
+            start += count
+
+    def _draw_image(self, layer: ImageLayer, camera: Camera, viewport, aspect):
+        prog = self._image_prog
+        if layer.rect is None:
+            ndc, uv = layer.screen_rect(viewport)
+            _set(prog, "u_mvp", np.eye(4, dtype=np.float32))
+            _set(prog, "u_rect", ndc)
+            _set(prog, "u_z", 0.0)
+        else:
+            mvp = camera.projection_matrix(aspect) @ camera.view_matrix()
+            _set(prog, "u_mvp", _gl_matrix(mvp))
+            _set(prog, "u_rect", layer.rect)
+            _set(prog, "u_z", layer.z)
+            uv = (0.0, 0.0, 1.0, 1.0)
+        _set(prog, "u_uv_rect", uv)
+        _set(prog, "u_opacity", layer.opacity)
+        _set(prog, "u_image", 0)
+        layer.texture(self.ctx).use(0)
+        self._image_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+
+    def _draw_text(self, text: str, viewport, xy=(8, 8)):
+        layer = self.overlay.layer(text)
+        vw, vh = viewport
+        tw, th = layer.size
+        x0 = 2.0 * xy[0] / vw - 1.0
+        y1 = 1.0 - 2.0 * xy[1] / vh
+        rect = (x0, y1 - 2.0 * th / vh, x0 + 2.0 * tw / vw, y1)
+        prog = self._image_prog
+        _set(prog, "u_mvp", np.eye(4, dtype=np.float32))
+        _set(prog, "u_rect", rect)
+        _set(prog, "u_z", 0.0)
+        _set(prog, "u_uv_rect", (0.0, 0.0, 1.0, 1.0))
+        _set(prog, "u_opacity", 1.0)
+        _set(prog, "u_image", 0)
+        layer.texture(self.ctx).use(0)
+        self._image_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
+
+    def render(self, camera: Camera, positions, sprite_ids, scale=None, mirror=None,
+               target=None, size=None, text: str | None = None):
+        """Draw one frame.
+
+        Parameters
+        ----------
+        camera : Camera
+            The view. Its projection uses the aspect ratio of the drawn viewport.
+        positions : array_like, (n, 3)
+            Sprite centres (the centre of each tile), world units.
+        sprite_ids : array_like of int, (n,)
+            Tile index of each sprite (``0 .. bundle.n_sprites - 1``).
+        scale : array_like, (n,), optional
+            Per-sprite size factor (default 1).
+        mirror : array_like, (n,), optional
+            Non-zero: draw that sprite mirrored left-right.
+        target : moderngl.Framebuffer, optional
+            Where to draw; default the renderer's offscreen framebuffer (read it with
+            :meth:`read_pixels`). Pass ``ctx.screen`` to draw into a window.
+        size : (int, int), optional
+            Viewport size of ``target`` (default: its size).
+        text : str, optional
+            A readout drawn at the top-left corner.
+
+        Returns
+        -------
+        moderngl.Framebuffer
+            The framebuffer drawn into.
+        """
+        ctx = self.ctx
+        if target is None and self.fbo is None:
+            self.resize(camera.size)
+        fbo = self.fbo if target is None else target
+        w, h = (fbo.size if size is None else (int(size[0]), int(size[1])))
+        aspect = w / h
+        self._pack(camera, positions, sprite_ids, scale, mirror)
+
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        fbo.clear(*self.clear_color, 1.0, depth=1.0, viewport=(0, 0, w, h))
+        ctx.enable_only(moderngl.BLEND)
+        ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+
+        if self.background is not None:
+            self._draw_image(self.background, camera, (w, h), aspect)
+
+        view = _gl_matrix(camera.view_matrix())
+        proj = _gl_matrix(camera.projection_matrix(aspect))
+        if self.shadows is not None:
+            s = self.shadows
+            prog = self._shadow_prog
+            vp = _gl_matrix(camera.projection_matrix(aspect) @ camera.view_matrix())
+            _set(prog, "u_view_proj", vp)
+            _set(prog, "u_ground_y", float(s.ground_y))
+            _set(prog, "u_world_size", float(self.world_size))
+            _set(prog, "u_radius", (s.radius, s.radius * s.depth_ratio))
+            _set(prog, "u_bounds", 1)
+            _set(prog, "u_bounds_width", self.atlas.bounds_width)
+            self.atlas.bounds_texture.use(1)
+            _set(prog, "u_fade_height", float(s.fade_height))
+            _set(prog, "u_opacity", float(s.opacity))
+            for batch in self._batches:
+                if batch.count:
+                    batch.shadow_vao.render(moderngl.TRIANGLE_STRIP, vertices=4,
+                                            instances=batch.count)
+
+        # Sprites: depth-tested with depth writes; `<=` so that, at equal depth, the
+        # later (sorted nearer) sprite wins.
+        ctx.enable_only(moderngl.BLEND | moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        prog = self._sprite_prog
+        _set(prog, "u_view", view)
+        _set(prog, "u_proj", proj)
+        _set(prog, "u_world_size", float(self.world_size))
+        _set(prog, "u_alpha_cutoff", self.alpha_cutoff)
+        _set(prog, "u_tiles", 0)
+        _set(prog, "u_bounds", 1)
+        _set(prog, "u_bounds_width", self.atlas.bounds_width)
+        _set(prog, "u_crop", self.crop)
+        self.atlas.bounds_texture.use(1)
+        for p, batch in enumerate(self._batches):
+            if batch.count:
+                _set(prog, "u_page_base", p * self.atlas.layers_per_page)
+                self.atlas.pages[p].use(0)
+                batch.vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=batch.count)
+
+        if self.foreground is not None:
+            if self.foreground.rect is None:
+                ctx.enable_only(moderngl.BLEND)
+            self._draw_image(self.foreground, camera, (w, h), aspect)
+        if text:
+            ctx.enable_only(moderngl.BLEND)
+            self._draw_text(text, (w, h))
+        ctx.enable_only(moderngl.NOTHING)
+        return fbo
+
+    def read_pixels(self, target=None) -> np.ndarray:
+        """The last frame as an ``(H, W, 3)`` uint8 RGB array, top row first.
+
+        Reads the offscreen framebuffer, or ``target`` (a framebuffer drawn into).
+        """
+        if target is None and self.fbo is None:
+            raise VspriteError("nothing rendered offscreen yet")
+        return read_framebuffer(self.fbo if target is None else target)
+
+    def release(self) -> None:
+        """Free all GPU objects of this renderer (not the context)."""
+        for batch in self._batches:
+            batch.release()
+        self._batches = []
+        self.atlas.release()
+        for layer in (self.background, self.foreground):
+            if layer is not None:
+                layer.release()
+        self.overlay.release()
+        self._image_vao.release()
+        self._quad.release()
+        for prog in (self._sprite_prog, self._shadow_prog, self._image_prog):
+            prog.release()
+        if self.fbo is not None:
+            for att in (*self.fbo.color_attachments, self.fbo.depth_attachment):
+                att.release()
+            self.fbo.release()
+            self.fbo = None

@@ -1,0 +1,63 @@
+"""`vsprite make VIDEO -o NAME.vsb`: extract and build in one go."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "footage -> sprite bundle in one go (vsprite extract, then vsprite build)"
+
+DESCRIPTION = f"""\
+{HELP}.
+
+Accepts every option of `vsprite extract` and of `vsprite build`; see their --help.
+"""
+
+
+def register(subparsers):
+    p = subparsers.add_parser("make", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("video", help="footage of the creature (a video file)")
+    p.add_argument("-o", "--output", metavar="VSB",
+                   help="output bundle (default: the video name with .vsb)")
+    p.add_argument("--keep-sprites", metavar="SPRITES",
+                   help="also write the extracted sprites to this .sprites file")
+    try:
+        from precompute.cli.extract import add_extract_options
+    except ImportError:  # extraction not installed: `make` reports it when run
+        add_extract_options = None
+    if add_extract_options is not None:
+        add_extract_options(p)
+    from precompute.cli.build import add_build_options
+
+    add_build_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from pathlib import Path
+
+    from engine.errors import VspriteError
+    from engine.io import check_output_path
+    from precompute.cli.build import build_from_args, options_from_args, summary_line
+
+    try:
+        from precompute.cli.extract import extract_from_args
+    except ImportError:
+        raise VspriteError("vsprite make: sprite extraction is not available in this "
+                           "installation") from None
+    video = Path(args.video)
+    output = Path(args.output) if args.output else video.with_suffix(".vsb")
+    options_from_args(args)  # bad build options fail before the extraction
+    check_output_path(output)
+    if args.keep_sprites:
+        check_output_path(args.keep_sprites)
+    sprites = extract_from_args(args, video)
+    if args.keep_sprites:
+        from precompute.extract._sprites_file import save_sprites
+
+        save_sprites(args.keep_sprites, sprites.meta, sprites.arrays())
+    built = build_from_args(args, sprites, source=str(video), command="make")
+    built.save(output)
+    print(summary_line(built, output), file=sys.stderr)
+    return 0

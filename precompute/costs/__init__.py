@@ -1,0 +1,75 @@
+"""All-pairs distances and transition costs, for sprites and for whole frames.
+
+Shared by ``vsprite build`` (sprites) and ``vsprite texture`` (whole-frame video
+textures). Everything runs as blocked float32 matrix products
+(``|a-b|^2 = |a|^2 + |b|^2 - 2 a.b``), converting uint8 images block by block.
+
+Features
+    :func:`sprite_features` (premultiplied RGBA tiles, per-channel weights, plus
+    velocity and area terms, see :class:`CostWeights`) and :func:`frame_features`
+    (RGB frames) return a :class:`TileFeatures`: rows whose Euclidean distance is
+    ``D[i, j]``, produced block by block by ``TileFeatures.block(start, stop)``.
+
+Sprites: streaming top-k (never holds N x N)
+    :func:`transition_topk` ``(features, next_in_run, k, half_width, local_window)``
+    returns :class:`Candidates` ``(target, cost)`` of shape ``(N, k)``: the best
+    ``k`` local-minimum successors of every sprite by the windowed cost
+    ``C[i -> j] = sum_k w_k D[i+1+k, j+k]`` (two-tap for ``half_width = 1``).
+
+Frames: full matrices
+    :func:`distance_matrix` ``(features)`` -> ``D`` (N x N float32).
+    :func:`window_filter` ``(D, half_width, next_in_run)`` -> ``D'[i, j] =
+    sum_k w_k D[i+k, j+k]``; :func:`transition_cost_matrix` -> ``C[i, j]`` as above;
+    :func:`topk_from_matrix` ``(C, next_in_run, k, local_window)`` -> the same
+    :class:`Candidates` selection as the streaming path.
+
+Windows and run breaks
+    :func:`binomial_weights` ``(m)`` and :func:`run_bounds` ``(next_in_run)``. A
+    window tap that would cross a run break is dropped and the other taps
+    renormalised; the cost is ``inf`` when no tap remains (see ``_window.py``).
+    ``next_in_run[i]`` is true when frame ``i+1`` followed frame ``i`` in the
+    source; pass all true but the last for one continuous clip.
+
+The candidates feed :mod:`precompute.graph` (pruning, strongly connected
+component, value iteration), which is generic over nodes with CSR out-edges.
+A whole-frame video texture, for example:
+
+>>> from precompute import costs, graph                                  # doctest: +SKIP
+>>> d = costs.distance_matrix(costs.frame_features(frames))   # (N, N) float32
+>>> c = costs.transition_cost_matrix(d, 1, next_in_run)       # two-tap window
+>>> cand = costs.topk_from_matrix(c, next_in_run, k=20, local_window=5)
+>>> sigma = 2.5 * cand.mean_nonzero_cost()
+>>> edges = graph.prune_candidates(cand.target, cand.cost, next_in_run, sigma)
+>>> edges, kept = graph.subgraph(edges, graph.largest_scc(edges))
+>>> value = graph.value_iteration(edges, alpha=0.99, tol=1e-9)  # .value, .residual
+
+Units: with the default weights a distance is an RMS per-pixel difference
+(colours in [0, 1], squared differences summed over channels), so costs of
+sprites and of frames of any size are comparable.
+"""
+
+from ._weights import CostWeights
+
+# Everything else loads numba on first use, so that importing this package (the
+# CLI reads CostWeights' defaults) stays cheap.
+_LAZY = {
+    "TileFeatures": "._features", "sprite_features": "._features",
+    "frame_features": "._features",
+    "Candidates": "._topk", "transition_topk": "._topk", "topk_from_matrix": "._topk",
+    "distance_matrix": "._topk", "block_rows_for": "._topk",
+    "DEFAULT_BLOCK_BUDGET": "._topk",
+    "binomial_weights": "._window", "run_bounds": "._window", "window_filter": "._window",
+    "transition_cost_matrix": "._window",
+}
+
+__all__ = ["CostWeights", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,52 @@
+"""The transition graph and its future-cost tables; building sprite bundles.
+
+Generic over nodes with CSR out-edges, so whole-frame video textures use the
+same machinery as sprites:
+
+Graph
+    :class:`EdgeList` ``(offsets, target, cost)``; :func:`edges_from_arrays`;
+    :func:`prune_candidates` (threshold against the original transition; the
+    local-minimum half of the pruning is in :func:`precompute.costs.transition_topk`);
+    :func:`largest_scc`; :func:`subgraph`.
+
+Values (``F[e] = cost[e] + node_cost[j] + alpha V[j]``, ``V[i] = min_e F[e]``)
+    :func:`value_iteration` (policy iteration with a Gauss-Seidel fallback; the
+    Bellman residual comes back in :class:`ValueResult`), :func:`bellman_backup`,
+    :func:`bellman_residual`, :func:`blend_in_values`, :func:`direction_cost`,
+    :func:`compass_directions`.
+
+Bundles
+    :class:`BuildOptions`, :func:`build_bundle` -> :class:`BuiltBundle`
+    ``(meta, arrays)`` with ``.save(path)``; :func:`steering_tables` (the
+    free-play, direction and blend-in tables of any graph of moving sprites); :func:`greedy_rollouts` and
+    :func:`heading_error` follow the tables as the runtime does.
+"""
+
+from ._options import MIN_SPRITES, BuildOptions
+
+# The rest loads numba and scipy on first use, so that importing this package
+# (the CLI reads BuildOptions' defaults) stays cheap.
+_LAZY = {
+    "BuiltBundle": "._build", "SteeringTables": "._build", "build_bundle": "._build",
+    "run_ids": "._build", "steering_tables": "._build", "tile_bounds": "._build",
+    "velocity_coverage": "._build",
+    "EdgeList": "._edges", "edges_from_arrays": "._edges", "largest_scc": "._edges",
+    "prune_candidates": "._edges", "subgraph": "._edges",
+    "greedy_rollouts": "._rollout", "heading_error": "._rollout",
+    "padded_successors": "._rollout",
+    "ValueResult": "._values", "bellman_backup": "._values", "bellman_residual": "._values",
+    "blend_in_values": "._values", "compass_directions": "._values",
+    "direction_cost": "._values", "value_iteration": "._values",
+}
+
+__all__ = ["MIN_SPRITES", "BuildOptions", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -35,6 +35,12 @@ def check_output_path(path: str | os.PathLike, directory: bool = False) -> Path:
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike, directory: bool = False):
     """Yield a temporary path next to ``path``; move it to ``path`` on success.
@@ -59,6 +65,9 @@ def atomic_output(path: str | os.PathLike, directory: bool = False):
         fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp" + path.suffix, dir=parent)
         os.close(fd)
         tmp = Path(name)
+    # mkstemp/mkdtemp create owner-only entries; outputs should follow the umask
+    # like any file the user creates.
+    os.chmod(tmp, (0o777 if directory else 0o666) & ~_umask())
     try:
         yield tmp
         if directory:

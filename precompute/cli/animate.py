@@ -1,0 +1,173 @@
+"""`vsprite animate BUNDLE SCENE.toml -o OUT.mp4`: scripted animation of video sprites."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "scripted animation: find sprite sequences that satisfy a TOML scene, and render them"
+
+DESCRIPTION = f"""\
+{HELP}.
+
+The scene file declares the length and frame rate, the camera, the sprites with
+their start positions, and the constraints (location, path, anti-collision,
+frame/pose, area, velocity, backward playback), each with a weight and a time
+interval. Beam search (or random play) finds a first plan, one sprite at a
+time; hill climbing by subsequence replacement then improves all sprites in
+turns. The format is documented in demos/scenes/README.md.
+
+examples:
+  vsprite animate default demos/scenes/follow_curve.toml -o curve.mp4 --report
+  vsprite animate fish.vsb demos/scenes/crossing.toml -o crossing.mp4 --plan plan.json
+"""
+
+
+def register(subparsers):
+    p = subparsers.add_parser("animate", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bundle", help="sprite bundle (.vsb), or 'default' for the fish that "
+                                  "ships with vsprite")
+    p.add_argument("scene", help="scene file (.toml)")
+    p.add_argument("-o", "--output", metavar="OUT",
+                   help="rendered animation: .mp4 (or .mov/.mkv/.webm), .gif, or a folder "
+                        "for PNG frames")
+    p.add_argument("--plan", metavar="JSON",
+                   help="also write each sprite's chosen sequence and positions")
+    p.add_argument("--report", action="store_true",
+                   help="print the cost breakdown per constraint and per sprite")
+    group = p.add_argument_group("search (override the scene's [search] table)")
+    group.add_argument("--seed", type=int, help="random seed")
+    group.add_argument("--beam-width", type=int, metavar="B", help="beam width")
+    group.add_argument("--iterations", type=int, metavar="N",
+                       help="hill-climbing replacements tried per sprite (0: beam only)")
+    group.add_argument("--time-budget", type=float, metavar="S",
+                       help="seconds of search at most")
+    group.add_argument("--method", choices=("beam", "random"),
+                       help="initial search: beam search or random play")
+    group = p.add_argument_group("output (override the scene's [output] table)")
+    group.add_argument("--fps", type=float, help="output frame rate")
+    group.add_argument("--size", metavar="WxH", help="output size in pixels, e.g. 1280x720")
+    p.set_defaults(func=run)
+
+
+def _overrides(args):
+    from engine.errors import VspriteError
+
+    out = {}
+    checks = [("seed", "--seed", lambda v: v >= 0), ("beam_width", "--beam-width",
+                                                     lambda v: v >= 1),
+              ("iterations", "--iterations", lambda v: v >= 0),
+              ("time_budget", "--time-budget", lambda v: v > 0), ("method", "--method", None)]
+    for key, flag, ok in checks:
+        value = getattr(args, key)
+        if value is None:
+            continue
+        if ok is not None and not ok(value):
+            raise VspriteError(f"{flag} {value} is out of range")
+        out[key] = value
+    return out
+
+
+def _parse_size(text):
+    from engine.errors import VspriteError
+
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise VspriteError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise VspriteError(f"--size {text!r}: width and height must be in 16..8192")
+    return (w, h)
+
+
+def run(args):
+    import json
+    import sys
+    from dataclasses import replace
+    from pathlib import Path
+
+    from engine.bundle import default_bundle_path, load_bundle
+    from engine.errors import VspriteError
+    from engine.io import atomic_output, check_output_path
+    from engine.io._video_writer import output_kind
+    from precompute.animate import build_problem, load_scene, plan_scene, render_plan
+
+    if not (args.output or args.plan or args.report):
+        raise VspriteError("nothing to do: give -o OUT, --plan JSON or --report")
+    if args.fps is not None and not args.fps > 0:
+        raise VspriteError(f"--fps {args.fps} must be > 0")
+    overrides = _overrides(args)
+    scene = load_scene(args.scene)
+    if args.fps is not None or args.size is not None:
+        scene.output = replace(scene.output, fps=args.fps or scene.output.fps,
+                               size=_parse_size(args.size) if args.size else scene.output.size)
+    if args.output:
+        kind = output_kind(args.output)
+        check_output_path(args.output, directory=(kind == "png"))
+    if args.plan:
+        check_output_path(args.plan)
+    bundle_path = default_bundle_path() if args.bundle == "default" else Path(args.bundle)
+    bundle = load_bundle(bundle_path)
+    problem = build_problem(scene, bundle)
+    progress = None  # tqdm decides: bars on a terminal only
+    plan = plan_scene(scene, bundle, progress=progress, problem=problem, **overrides)
+
+    if args.plan:
+        with atomic_output(args.plan) as tmp:
+            Path(tmp).write_text(json.dumps(plan.to_json(), sort_keys=True) + "\n",
+                                 encoding="utf-8")
+    if args.report:
+        print(format_report(plan))
+        sys.stdout.flush()
+    if args.output:
+        frames = render_plan(plan, args.output, progress=progress)
+        print(f"wrote {args.output}: {frames} frames, {len(scene.sprites)} sprite"
+              f"{'s' if len(scene.sprites) != 1 else ''}, cost {plan.stats['cost']:.4g}",
+              file=sys.stderr)
+    return 0
+
+
+def format_report(plan) -> str:
+    """The ``--report`` text: search summary, cost per constraint and sprite, collisions."""
+    p = plan.problem
+    s = plan.stats
+    b = plan.breakdown()
+    lines = [
+        f"plan: {p.n_sprites} sprite{'s' if p.n_sprites != 1 else ''} x {p.n} steps at "
+        f"{p.fps:g} fps ({p.n / p.fps:.2f} s); body length {p.body:.4g} world units; "
+        f"cost unit {p.unit:.4g}",
+    ]
+    search = p.scene.search
+    first = (f"beam search (width {search.beam_width})" if s["method"] == "beam"
+             else f"random play ({search.samples} samples)")
+    line = f"search: {first} {s['initial_seconds']:.2f} s, cost {s['initial_cost']:.6g}"
+    if "attempts" in s:
+        line += (f"; hill climbing {s['attempts']} tries, {s['accepted']} kept, "
+                 f"{s['hill_seconds']:.2f} s, stopped at {s['stopped']}")
+    lines.append(line + f"; final cost {s['cost']:.6g}")
+    ids = p.ids
+    width = max(12, *(len(x) + 2 for x in ids))
+    labels = ["smoothness"] + list(b["terms"])
+    name_w = max(16, *(len(x) + 2 for x in labels))
+    lines.append("cost".ljust(name_w) + "".join(x.rjust(width) for x in ids)
+                 + "total".rjust(width))
+    for label in labels:
+        row = []
+        total = 0.0
+        for sp in b["sprites"]:
+            value = sp["smoothness"] if label == "smoothness" else sp["terms"].get(label)
+            row.append("-".rjust(width) if value is None else f"{value:.4g}".rjust(width))
+            total += value or 0.0
+        lines.append(f"  {label}".ljust(name_w) + "".join(row) + f"{total:.4g}".rjust(width))
+    lines.append("  total".ljust(name_w) + "".join(f"{sp['total']:.4g}".rjust(width)
+                                                  for sp in b["sprites"])
+                 + f"{b['total']:.4g}".rjust(width))
+    lines.append("jumps".ljust(name_w) + "".join(str(sp["jumps"]).rjust(width)
+                                                for sp in b["sprites"]))
+    if p.graph.has_backward:
+        lines.append("backward frames".ljust(name_w) + "".join(
+            str(sp["backward_frames"]).rjust(width) for sp in b["sprites"]))
+    for label, count in b["collisions"].items():
+        lines.append(f"collisions ({label}): {count} frame{'s' if count != 1 else ''} "
+                     f"closer than the minimum distance")
+    return "\n".join(lines)

@@ -87,6 +87,65 @@ BUNDLE_SCHEMA = Schema(
     checks=(_check_csr, _check_levels),
 )
 
+#: Playback modes of a video texture (``meta["mode"]``, the default of the engine's player).
+TEXTURE_MODES = ("random", "loop", "symmetric", "hybrid")
+
+
+def _number(meta, key):
+    """``meta[key]`` as a float, None if absent; raises ValueError if not a number."""
+    value = meta.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"metadata {key} = {value!r} is not a number")
+    return float(value)
+
+
+def _check_texture(meta, arrays, dims):
+    try:
+        return _check_texture_values(meta, arrays, dims)
+    except ValueError as exc:
+        return str(exc)
+
+
+def _check_texture_values(meta, arrays, dims):
+    n = dims.get("N")
+    if n is not None and n < 2:
+        return f"a video texture needs at least 2 frames, this one has {n}"
+    sigma = _number(meta, "sigma")
+    if sigma is not None and not sigma > 0.0:
+        return f"sigma = {sigma} must be > 0"
+    alpha = _number(meta, "alpha")
+    if alpha is not None and not (0.0 < alpha < 1.0):
+        return f"discount alpha = {alpha} is outside (0, 1)"
+    fps = _number(meta, "fps")
+    if fps is not None and not fps > 0.0:
+        return f"frame rate fps = {fps} must be > 0"
+    mode = meta.get("mode", "random")
+    if mode not in TEXTURE_MODES:
+        return f"unknown playback mode {mode!r} (expected one of {', '.join(TEXTURE_MODES)})"
+    if mode == "loop" and "loop_frames" not in arrays:
+        return "mode 'loop' needs the array 'loop_frames'"
+    if mode in ("symmetric", "hybrid") and "symmetry" not in arrays:
+        return f"mode {mode!r} needs the array 'symmetry'"
+    symmetry = arrays.get("symmetry")
+    if symmetry is not None and symmetry.size and symmetry.max() > 1.0:
+        return "array 'symmetry' holds probabilities above 1"
+    loop = arrays.get("loop_frames")
+    if loop is not None and loop.shape[0] < 2:
+        return "array 'loop_frames' must hold at least 2 frames"
+    if ("loop_cost" in arrays) != (loop is not None):
+        return "arrays 'loop_frames' and 'loop_cost' go together"
+    start = _number(meta, "start")
+    if start is not None and n is not None and not (0 <= start < n and start == int(start)):
+        return f"start frame {meta['start']} is outside 0..{n - 1}"
+    for key in ("crossfade", "reversal_increment", "fade_cost"):
+        value = _number(meta, key)
+        if value is not None and not value >= 0.0:
+            return f"metadata {key} = {value} must be >= 0"
+    return None
+
+
 TEXTURE_SCHEMA = Schema(
     kind="texture",
     required_meta=("fps", "alpha", "sigma"),
@@ -94,9 +153,15 @@ TEXTURE_SCHEMA = Schema(
         "frames": ArraySpec("|u1", ("N", "H", "W", 3), doc="RGB frames of the clip"),
         **_EDGES,
         "value": ArraySpec("<f4", ("N",), finite=True, nonnegative=True,
-                           doc="future cost V[j] = min_k F[j->k]"),
+                           doc="future cost V[j] = min_k F[j->k] (zeros: no future cost)"),
         "symmetry": ArraySpec("<f4", ("N",), required=False, finite=True, nonnegative=True,
-                              doc="reversal probability at each frame (0 = never reverse)"),
+                              doc="largest reversal probability at each frame (0 = never "
+                                  "reverse; 1 at the first and last frame)"),
+        "loop_frames": ArraySpec("<i4", ("M",), required=False, index_of="N",
+                                 doc="one cycle of the scheduled video loop, as frame indices"),
+        "loop_cost": ArraySpec("<f4", ("M",), required=False, finite=True, nonnegative=True,
+                               doc="cost of the step out of each loop frame (0 = its "
+                                   "original successor)"),
     },
-    checks=(_check_csr,),
+    checks=(_check_csr, _check_texture),
 )

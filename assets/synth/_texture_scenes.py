@@ -1,0 +1,75 @@
+"""``vsprite synth pendulum|periodic|backforth``: the clips with known structure for
+video textures. Cheap to import (the rendering loads when a scene runs)."""
+
+from __future__ import annotations
+
+
+def _size(text: str):
+    from ._scenes import _size as parse
+
+    return parse(text)
+
+
+def _positive(text: str) -> int:
+    from ._scenes import _positive_int
+
+    return _positive_int(text)
+
+
+def _common(p, frames: int, size: str, fps: float) -> None:
+    p.add_argument("--frames", type=_positive, default=frames,
+                   help=f"number of frames (default {frames})")
+    p.add_argument("--size", type=_size, default=tuple(int(v) for v in size.split("x")),
+                   metavar="WxH", help=f"frame size (default {size})")
+    p.add_argument("--fps", type=float, default=fps, help=f"frame rate (default {fps:g})")
+    p.add_argument("--noise", type=float, default=None,
+                   help="sensor noise, grey levels (default: the scene's)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+
+def pendulum_arguments(p) -> None:
+    _common(p, 288, "160x120", 24.0)
+    p.add_argument("--period", type=_positive, default=24,
+                   help="swing period, frames (default 24)")
+    p.add_argument("--swing", type=_positive, default=216,
+                   help="frames of full swinging before it slows (default 216)")
+    p.add_argument("--decay", type=_positive, default=24,
+                   help="frames over which it comes to rest (default 24)")
+
+
+def periodic_arguments(p) -> None:
+    _common(p, 160, "160x120", 24.0)
+    p.add_argument("--period", type=_positive, default=16, help="period, frames (default 16)")
+
+
+def backforth_arguments(p) -> None:
+    _common(p, 200, "160x120", 24.0)
+
+
+def _noise(args, default):
+    return default if args.noise is None else args.noise
+
+
+def write_pendulum(args):
+    from ._pendulum import pendulum_clip
+
+    clip = pendulum_clip(frames=args.frames, size=args.size, period=args.period,
+                         swing=args.swing, decay=args.decay, noise=_noise(args, 2.0),
+                         fps=args.fps, seed=args.seed)
+    return clip.write(args.output, progress=True)
+
+
+def write_periodic(args):
+    from ._periodic import periodic_clip
+
+    clip = periodic_clip(frames=args.frames, size=args.size, period=args.period,
+                         noise=_noise(args, 3.0), fps=args.fps, seed=args.seed)
+    return clip.write(args.output, progress=True)
+
+
+def write_backforth(args):
+    from ._backforth import backforth_clip
+
+    clip = backforth_clip(frames=args.frames, size=args.size, noise=_noise(args, 2.0),
+                          fps=args.fps, seed=args.seed)
+    return clip.write(args.output, progress=True)

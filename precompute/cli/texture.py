@@ -1,0 +1,205 @@
+"""`vsprite texture VIDEO -o OUT --mode random|loop|symmetric|hybrid`: video textures."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "turn a short clip into an endless one (video textures): random play, loops, " \
+       "symmetric or hybrid playback; -o mp4, gif, PNG folder or .vtx"
+
+DESCRIPTION = f"""\
+{HELP}.
+
+Compares every pair of frames (L2, as matrix products), filters the distances
+with a binomial dynamics window, keeps the good jumps (relative threshold plus
+local minima), restricts playback to the largest strongly connected part, and
+adds the future cost (value iteration) so that playback never runs into a dead
+end. Then, by --mode:
+
+  random     endless random play (Monte Carlo), rendered for --seconds
+  loop       the best compound loop of at most --max-length frames, written as
+             a clip that loops seamlessly in any video player
+  symmetric  play forward and backward, reversing at time-symmetric frames
+             (compares only mirrored pairs of frames: much faster)
+  hybrid     symmetric playback with the ordinary jumps added at the
+             symmetry points
+
+With --save-graph (or an output ending in .vtx) the analysed texture is written
+instead, frames included, for the engine to play on a quad in a 3D scene:
+  vsprite texture fire.mp4 -o fire.vtx --save-graph --mode loop
+  vsprite inspect fire.vtx --plots fire_plots/
+"""
+
+
+def _defaults():
+    from precompute.texture._options import TextureOptions
+
+    return TextureOptions()
+
+
+def register(subparsers):
+    from precompute.footage import add_footage_options
+
+    opts = _defaults()
+    p = subparsers.add_parser("texture", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("video", help="the clip (a video file, an animated GIF or a folder of images)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="output: .mp4 (or .mov .mkv .avi .webm), .gif, a folder name for "
+                        "PNGs, or NAME.vtx with --save-graph")
+    p.add_argument("--mode", choices=("random", "loop", "symmetric", "hybrid"),
+                   default="random", help="playback mode (default random)")
+    p.add_argument("--save-graph", action="store_true",
+                   help="write the analysed texture (frames and graph) as a .vtx file")
+    p.add_argument("--seconds", type=float, default=None, metavar="S",
+                   help="length of the rendered output (default 10 s; loop mode: one "
+                        "cycle, or whole cycles covering S seconds)")
+    p.add_argument("--seed", type=int, default=opts.seed,
+                   help=f"random seed of the playback (default {opts.seed})")
+    add_footage_options(p)
+
+    g = p.add_argument_group("analysis")
+    g.add_argument("--window", type=int, default=opts.window, metavar="M",
+                   help=f"dynamics window half-width: 1 = C[i->j] = D[i,j-1]/2 + D[i+1,j]/2, "
+                        f"larger = binomial weights over 2M frames, better dynamics, fewer "
+                        f"jumps (default {opts.window})")
+    g.add_argument("--top-k", type=int, default=opts.top_k, metavar="K",
+                   help=f"candidate successors per frame (default {opts.top_k})")
+    g.add_argument("--power", "-p", type=float, default=opts.power, metavar="P",
+                   help=f"edge cost is C**P; larger P penalises one bad jump more than "
+                        f"several mediocre ones (default {opts.power})")
+    g.add_argument("--alpha", type=float, default=opts.alpha, metavar="A",
+                   help=f"discount of the future cost, in (0, 1) (default {opts.alpha})")
+    g.add_argument("--sigma", type=float, default=opts.sigma, metavar="S",
+                   help=f"temperature of exp(-F/sigma), in mean non-zero candidate costs "
+                        f"(default {opts.sigma:g})")
+    g.add_argument("--keep-ratio", type=float, default=opts.keep_ratio, metavar="R",
+                   help=f"pruning threshold: keep a jump if its probability is at least R "
+                        f"times the original successor's (default {opts.keep_ratio})")
+    g.add_argument("--local-window", type=int, default=opts.local_window, metavar="L",
+                   help=f"keep only jumps that are the best within +-L frames (default "
+                        f"{opts.local_window})")
+    g.add_argument("--no-future-cost", action="store_true",
+                   help="draw jumps by their own cost only (dead ends are not anticipated)")
+    g.add_argument("--no-scc", action="store_true",
+                   help="do not restrict playback to the largest strongly connected component")
+
+    g = p.add_argument_group("loops (--mode loop)")
+    g.add_argument("--max-length", type=int, default=opts.max_length, metavar="L",
+                   help=f"longest loop, frames (default {opts.max_length})")
+    g.add_argument("--loop-candidates", type=int, default=opts.loop_candidates, metavar="N",
+                   help=f"primitive loops (backward jumps) searched, cheapest first "
+                        f"(default {opts.loop_candidates})")
+
+    g = p.add_argument_group("symmetric playback (--mode symmetric, hybrid)")
+    g.add_argument("--symmetry-filter", type=int, default=opts.symmetry_filter, metavar="N",
+                   help=f"mirrored frame pairs compared around each frame (default "
+                        f"{opts.symmetry_filter})")
+    g.add_argument("--symmetry-threshold", type=float, default=opts.symmetry_threshold,
+                   metavar="T", help=f"least symmetry value in [0, 1] of a reversal point "
+                                     f"(default {opts.symmetry_threshold})")
+    g.add_argument("--symmetry-window", type=int, default=opts.symmetry_window, metavar="W",
+                   help=f"a reversal point is the most symmetric frame within +-W "
+                        f"(default {opts.symmetry_window})")
+    g.add_argument("--reversal-increment", type=float, default=opts.reversal_increment,
+                   metavar="X", help=f"a visit lowers a point's reversal probability by X if "
+                                     f"it reversed, raises it if not (default "
+                                     f"{opts.reversal_increment})")
+
+    g = p.add_argument_group("output")
+    g.add_argument("--crossfade", type=int, default=opts.crossfade, metavar="K",
+                   help=f"frames blended after a weak jump; 0 = hard cuts (default "
+                        f"{opts.crossfade})")
+    g.add_argument("--fade-above", type=float, default=opts.fade_above, metavar="X",
+                   help=f"a jump is weak (cross-faded) if it costs more than X sigma "
+                        f"(default {opts.fade_above:g}: every jump)")
+    p.set_defaults(func=run)
+
+
+def options_from_args(args):
+    """The :class:`~precompute.texture.TextureOptions` of parsed arguments."""
+    from precompute.texture import TextureOptions
+
+    options = TextureOptions(
+        window=args.window, top_k=args.top_k, local_window=args.local_window,
+        keep_ratio=args.keep_ratio, sigma=args.sigma, power=args.power, alpha=args.alpha,
+        future_cost=not args.no_future_cost, restrict_scc=not args.no_scc,
+        symmetry_filter=args.symmetry_filter, symmetry_threshold=args.symmetry_threshold,
+        symmetry_window=args.symmetry_window, reversal_increment=args.reversal_increment,
+        crossfade=args.crossfade, fade_above=args.fade_above, max_length=args.max_length,
+        loop_candidates=args.loop_candidates, seed=args.seed)
+    options.check()
+    return options
+
+
+def read_clip(footage, progress: bool | None = None):
+    """All frames of an opened clip as one ``(N, H, W, 3)`` uint8 array."""
+    import numpy as np
+    from tqdm import tqdm
+
+    total = footage.frame_count
+    frames = [rgb for _, rgb in tqdm(footage.frames(prefetch=8), total=total, desc="reading",
+                                     unit="frame", leave=False,
+                                     disable=None if progress is None else not progress)]
+    if not frames:
+        return np.zeros((0, footage.height, footage.width, 3), dtype=np.uint8)
+    return np.stack(frames)
+
+
+def run(args):
+    import shlex
+    import sys
+    from pathlib import Path
+
+    from engine.errors import VspriteError
+    from engine.io import check_output_path
+    from engine.io._video_writer import output_kind
+    from precompute.footage import footage_from_args
+    from precompute.texture import analyse, build_texture, output_sequence, write_video
+
+    options = options_from_args(args)
+    if args.seconds is not None and not (args.seconds > 0):
+        raise VspriteError(f"--seconds {args.seconds} must be > 0")
+    output = args.output
+    save_graph = args.save_graph or Path(output).suffix.lower() == ".vtx"
+    if save_graph:
+        if Path(output).suffix.lower() != ".vtx":
+            raise VspriteError(f"{output}: --save-graph writes a video texture; name the "
+                               f"output NAME.vtx")
+        check_output_path(output)
+    else:
+        kind = output_kind(output)
+        check_output_path(output, directory=(kind == "png"))
+
+    footage = footage_from_args(args, args.video)
+    frames = read_clip(footage)
+    name = str(args.video)
+    analysis = analyse(frames, footage.fps, args.mode, options, name=name)
+    producer = "vsprite " + " ".join(shlex.quote(a) for a in sys.argv[1:]) \
+        if sys.argv[1:] else "vsprite texture"
+    texture = build_texture(analysis, source=name, producer=producer,
+                            frame_offset=footage.start)
+    stats = analysis.statistics()
+    if save_graph:
+        texture.save(output)
+        print(f"{output}: video texture, {stats['frames']} frames, {stats['edges']} edges "
+              f"({stats['jumps']} jumps), mode {args.mode}" + _mode_note(stats))
+        return 0
+    seq, cyclic = output_sequence(texture, args.seconds, seed=options.seed)
+    written = write_video(texture, output, seq, cyclic=cyclic)
+    cuts = len(seq.cuts())
+    if cyclic and int(seq.frames[0]) != int(seq.frames[-1]) + 1:
+        cuts += 1  # the jump from the last frame back to the first
+    print(f"{output}: {written} frames ({written / texture.fps:.1f} s at {texture.fps:g} fps) "
+          f"from {stats['frames']} source frames, mode {args.mode}, {cuts} jumps"
+          + _mode_note(stats))
+    return 0
+
+
+def _mode_note(stats) -> str:
+    if "loop_length" in stats:
+        return (f"; loop of {stats['loop_length']} frames with {stats['loop_jumps']} "
+                f"jump(s), cost {stats['loop_cost']:.4g}")
+    if "symmetry_points" in stats:
+        return f"; {stats['symmetry_points']} reversal points"
+    return ""

@@ -1,0 +1,63 @@
+"""Whole-frame video textures: analyse a short clip into an endless one (SPEC sections 5-8).
+
+>>> from precompute.texture import TextureOptions, analyse, build_texture   # doctest: +SKIP
+>>> analysis = analyse(frames, fps=15, mode="random")                       # doctest: +SKIP
+>>> texture = build_texture(analysis)        # an engine.texture.VideoTexture
+>>> texture.save("tree.vtx")                 # or play it: engine.texture.TexturePlayer
+
+Analysis (:func:`analyse`, :class:`TextureAnalysis`) reuses the sprite pipeline's
+distance, window, candidate, pruning, component and value-iteration code
+(:mod:`precompute.costs`, :mod:`precompute.graph`). On top of it this package adds
+the video loop search (:func:`primitive_loops`, :func:`compound_loop_table`,
+:func:`schedule_jumps`, :func:`find_loop`), the symmetry analysis
+(:func:`analyse_symmetry`) and distances of chosen frame pairs
+(:func:`pair_distances`). Playback itself is the engine's
+(:class:`engine.texture.TexturePlayer`), so a rendered file shows exactly what
+a game shows; :func:`output_sequence` and :func:`write_video` render it.
+
+Choices where the method leaves one open:
+
+- ``sigma`` is in units of the mean non-zero candidate cost ``C^p``. The pruning
+  keeps jumps up to ``sigma ln(1/keep_ratio)``; with the thesis's keep ratio
+  0.75 the default sigma = 4 keeps jumps up to about 1.15 units. On real footage
+  such as a waving tree the best jumps cost 0.75 to 1.2 units, so a much smaller
+  sigma would keep none (the synthetic pendulum tests use 1, which keeps only
+  jumps at the noise level).
+- Random play starts at the first frame of the closed component; all frames stay
+  in the texture, and the component is made closed instead of cutting the clip.
+- The video loop chosen is the compound loop with the least jump cost per frame
+  among all lengths up to ``--max-length``.
+- Hybrid playback is symmetric playback with the ordinary jumps of the graph
+  added at the symmetry points, in the direction of play (backward jumps are the
+  reversed in-edges).
+- A cross-fade blends the frames the clip would have shown next into the ``K``
+  frames after a jump (:mod:`engine.texture._compose`).
+"""
+
+_LAZY = {
+    "._analysis": ("TextureAnalysis", "analyse", "chain_graph", "check_clip",
+                   "close_to_component", "drop_end_stutters", "end_jump", "fill_dead_ends"),
+    "._distances": ("mirrored_distances", "pair_distances", "successor_distances"),
+    "._loops": ("PrimitiveLoops", "VideoLoop", "compound_loop_table", "find_loop",
+                "loop_members", "loop_sequence", "primitive_loops", "schedule_jumps"),
+    "._options": ("MODES", "TextureOptions"),
+    "._symmetry": ("Symmetry", "analyse_symmetry", "reversal_probabilities",
+                   "symmetry_points", "symmetry_values", "symmetry_weights"),
+    "._synthesis": ("build_texture", "output_sequence", "play", "write_video"),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name):
+    # Importing the package stays cheap (``vsprite --help`` reads the option
+    # defaults from ``._options``); numba and the kernels load on first use.
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value

@@ -1,0 +1,26 @@
+"""Real-time simulation of video sprites: a world of sprites stepped by numba.
+
+The :class:`World` holds every sprite's state in numpy arrays and advances all of
+them at once: each sprite takes a goal direction from its :class:`Controller`
+(keyboard, mouse, flocking, scripted, or none), chooses its next sprite from the
+bundle's direction tables and moves by that sprite's velocity. Time runs on a
+fixed step at the footage's frame rate (:meth:`World.advance`), and
+:meth:`World.draw_positions` interpolates between steps for drawing.
+
+Example
+-------
+>>> from engine import load_bundle
+>>> from engine.sim import World
+>>> world = World(load_bundle(), seed=1)
+>>> fish = world.add(1, controller="mouse")
+>>> school = world.add(200, controller="flock")
+>>> world.set_pointer((100.0, 50.0, 0.0))
+>>> alpha = world.advance(1 / 60)       # in the game loop, with the frame's dt
+>>> xyz = world.draw_positions(alpha)   # (201, 3) positions; tiles: world.sprite
+"""
+
+from ._controls import Controller, FlockSettings, Role, keys_to_goal
+from ._world import PARALLEL_MIN_SPRITES, World
+
+__all__ = ["World", "Controller", "Role", "FlockSettings", "keys_to_goal",
+           "PARALLEL_MIN_SPRITES"]

@@ -1,0 +1,866 @@
+"""The world: every sprite's state in numpy arrays, stepped by one numba kernel."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numba
+import numpy as np
+
+from ..bundle import BUNDLE_SCHEMA, Bundle, validate
+from ..errors import VspriteError
+from . import _kernels as K
+from ._controls import Controller, FlockSettings, Role, keys_to_goal
+
+# Below this many sprites the serial kernels win: starting a parallel loop costs
+# more than stepping a few thousand sprites on one core.
+PARALLEL_MIN_SPRITES = 2048
+# Grid cells per sprite at most (a huge tank with a tiny neighbour radius would
+# otherwise allocate cells that stay empty); cells then grow beyond the radius.
+_MAX_CELLS_PER_SPRITE = 2
+_MIN_CELL_BUDGET = 256
+
+_STATE_FIELDS = ("position", "previous_position", "sprite", "goal", "controller", "role",
+                 "blend", "sector", "rng", "heading", "scale", "scripted_goal",
+                 "clamps", "trim", "flock_goal", "flock_phase")
+_DTYPES = {"position": (np.float32, 3), "previous_position": (np.float32, 3),
+           "sprite": (np.int32, 0), "goal": (np.float32, 2), "controller": (np.uint8, 0),
+           "role": (np.uint8, 0), "blend": (np.int32, 0), "sector": (np.int32, 0),
+           "rng": (np.uint64, 0), "heading": (np.float32, 2), "scale": (np.float32, 0),
+           "scripted_goal": (np.float32, 2),
+           "clamps": (np.int64, 0), "trim": (np.float32, 0),
+           "flock_goal": (np.float32, 2), "flock_phase": (np.uint8, 0)}
+
+
+def _readonly(view: np.ndarray) -> np.ndarray:
+    view = view.view()
+    view.flags.writeable = False
+    return view
+
+
+class World:
+    """All sprites of one bundle, their controllers and the tank they swim in.
+
+    Every per-sprite quantity is a numpy array, and :meth:`step` advances all
+    sprites at once in compiled code: each sprite takes a goal direction from its
+    controller, chooses its next sprite from the bundle's direction tables
+    (interpolating the two nearest directions, with blend-in tables after a change
+    of compass sector) and moves by that sprite's velocity.
+
+    Parameters
+    ----------
+    bundle : Bundle
+        A loaded sprite bundle (:func:`engine.load_bundle`).
+    bounds : (lo, hi), optional
+        The tank, two world points (x, y, z). Default: the background plate's size
+        in world units, centred on the origin, half as deep as it is high; without
+        a plate, 16:9 and at least 9 billboards high, or four turning distances
+        (a creature needs room to turn).
+    seed : int
+        Seeds every sprite's random state (and default spawn positions): the same
+        seed and the same calls give the same trajectories.
+    temperature : float
+        0 chooses the cheapest transition (greedy); above 0 draws transitions with
+        weights ``exp(-(F - min F) / (sigma * temperature))``.
+    wall_margin : float, optional
+        Distance from a wall at which sprites start to turn away from it. Default:
+        the distance a fast sprite covers while turning round, at most a quarter
+        of the tank.
+    capacity : int
+        Initial number of sprites the arrays hold; they grow geometrically.
+
+    Notes
+    -----
+    World conventions: right-handed, x right, y up, z towards the viewer; one world
+    unit is one source pixel at depth 1, so a billboard is
+    ``bundle.tile_size / bundle.tile_scale`` units wide. Sprites move in the
+    bundle's motion plane (``bundle.meta["plane"]``): ``"image"`` is world x-y at
+    the sprite's own z; ``"ground"`` is world x-z at the sprite's y, with the
+    velocity's y along -z. Goals, the pointer and obstacles are taken in that
+    plane's coordinates (u, v) = (x, y) or (x, -z).
+    """
+
+    def __init__(self, bundle: Bundle, bounds=None, seed: int = 0, temperature: float = 0.0,
+                 wall_margin: float | None = None, capacity: int = 64):
+        if not isinstance(bundle, Bundle):
+            raise VspriteError(f"World needs an engine.Bundle, got {type(bundle).__name__}")
+        if bundle.path is None:
+            # The loader validated files; an in-memory bundle is checked here,
+            # before any kernel indexes with its arrays.
+            validate("<bundle in memory>", bundle.meta, bundle.arrays(), BUNDLE_SCHEMA)
+        self.bundle = bundle
+        plane = str(bundle.meta.get("plane", "image"))
+        if plane not in ("image", "ground"):
+            raise VspriteError(f"{bundle.path or 'bundle'}: unknown motion plane {plane!r}")
+        self.plane = plane
+        self.seed = int(seed)
+        self._n = 0
+        self._arrays: dict[str, np.ndarray] = {}
+        self._allocate(max(int(capacity), 1))
+        if len(bundle.directions) == 0:
+            raise VspriteError(f"{bundle.path or 'bundle'}: the bundle has no direction tables")
+        self._tables = _kernel_tables(bundle)
+        self.step_seconds = 1.0 / bundle.fps
+        self.max_catch_up = 5
+        self._accumulator = 0.0
+        self._alpha = 0.0
+        self.steps = 0
+        self._spawn_rng = np.random.default_rng([self.seed & 0xFFFFFFFFFFFFFFFF, 0x5EED])
+
+        speed = np.linalg.norm(bundle.velocity, axis=1)
+        #: A fast sprite's speed (90th percentile), world units per step.
+        self.typical_speed = float(np.percentile(speed, 90)) if len(speed) else 1.0
+        #: Billboard width in world units.
+        self.body_size = bundle.tile_size / bundle.tile_scale
+
+        self._params = np.zeros(K.N_PARAMS, np.float64)
+        self._params[K.P_ALPHA] = bundle.alpha
+        self._params[K.P_BLEND] = bundle.blend_frames
+        self._params[K.P_PLANE] = K.PLANE_IMAGE if plane == "image" else K.PLANE_GROUND
+        self._params[K.P_HYST] = 0.25 * (2 * math.pi / len(bundle.directions))
+        self._params[K.P_HEADING_KEEP] = 0.8
+        self.heading_trim = 0.02
+        self.temperature = temperature
+        self.goal_epsilon = 0.05
+        self.wall_gain = 3.0
+        self.wall_look = bundle.blend_frames + 15
+        self.obstacle_gain = 3.0
+        self.set_bounds(self._default_bounds() if bounds is None else bounds, wall_margin)
+        self.obstacle_margin = self.wall_margin
+        self._obstacles = np.zeros((0, 3), np.float32)
+        self.idle_radius = 0.5 * self.body_size
+        self.resume_radius = self.body_size
+        self._flock = FlockSettings.for_size(self.body_size)
+        self._keys_goal = None
+        self._pointer = None
+        self._grid_cells = -1
+        self._modes_dirty = True
+        #: Force the parallel (True) or serial (False) kernels; None picks by size.
+        #: Both give identical results.
+        self.parallel: bool | None = None
+
+    # ---------------------------------------------------------------- storage
+
+    def _allocate(self, capacity: int) -> None:
+        old = self._arrays
+        self._arrays = {}
+        for name in _STATE_FIELDS:
+            dtype, width = _DTYPES[name]
+            shape = (capacity, width) if width else (capacity,)
+            arr = np.zeros(shape, dtype)
+            if name in old:
+                arr[:self._n] = old[name][:self._n]
+            self._arrays[name] = arr
+        self._capacity = capacity
+        self._state = tuple(self._arrays[name] for name in _STATE_FIELDS)
+        # Flocking grid (see _kernels.grid_scatter): cell offsets (sized in
+        # _prepare); per sprite its cell; then in grid order the sprite ids, the
+        # snapshot (u, v, heading u, heading v) and flags.
+        self._grid = (np.zeros(2, np.int32), np.zeros(capacity, np.int32),
+                      np.zeros(capacity, np.int32), np.zeros((capacity, 4), np.float32),
+                      np.zeros(capacity, np.uint8))
+        self._grid_cells = -1
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def n(self) -> int:
+        """Number of sprites."""
+        return self._n
+
+    @property
+    def capacity(self) -> int:
+        """Number of sprites the arrays can hold before they grow."""
+        return self._capacity
+
+    def _view(self, name):
+        return _readonly(self._arrays[name][:self._n])
+
+    @property
+    def position(self) -> np.ndarray:
+        """(n, 3) float32 world positions after the last step (read-only view)."""
+        return self._view("position")
+
+    @property
+    def previous_position(self) -> np.ndarray:
+        """(n, 3) float32 positions before the last step (read-only view)."""
+        return self._view("previous_position")
+
+    @property
+    def sprite(self) -> np.ndarray:
+        """(n,) int32 current sprite (tile) index of each sprite (read-only view)."""
+        return self._view("sprite")
+
+    @property
+    def goal(self) -> np.ndarray:
+        """(n, 2) float32 goal direction used by the last step, a unit vector in the
+        motion plane, or (0, 0) for free play (read-only view)."""
+        return self._view("goal")
+
+    @property
+    def controller(self) -> np.ndarray:
+        """(n,) uint8 :class:`Controller` of each sprite (read-only view)."""
+        return self._view("controller")
+
+    @property
+    def role(self) -> np.ndarray:
+        """(n,) uint8 flocking :class:`Role` of each sprite (read-only view)."""
+        return self._view("role")
+
+    @property
+    def blend(self) -> np.ndarray:
+        """(n,) int32 blend-in counter: the table level the next step uses."""
+        return self._view("blend")
+
+    @property
+    def sector(self) -> np.ndarray:
+        """(n,) int32 compass sector of the current goal (-1: free play)."""
+        return self._view("sector")
+
+    @property
+    def heading(self) -> np.ndarray:
+        """(n, 2) float32 smoothed velocity in the motion plane, units per step."""
+        return self._view("heading")
+
+    @property
+    def scale(self) -> np.ndarray:
+        """(n,) float32 size of each sprite relative to the footage (billboard size
+        and speed both scale with it)."""
+        return self._view("scale")
+
+    @property
+    def flock_goal(self) -> np.ndarray:
+        """(n, 2) float32 last flocking steering vector of each sprite (the
+        weighted sum of separation, alignment, cohesion, flee and chase, before
+        the walls and clipping); zero for sprites that never flocked."""
+        return self._view("flock_goal")
+
+    @property
+    def clamps(self) -> np.ndarray:
+        """(n,) int64 steps at which the safety net had to push a sprite back into
+        the bounds (the wall steering should keep this near zero)."""
+        return self._view("clamps")
+
+    @property
+    def rng_state(self) -> np.ndarray:
+        """(n,) uint64 per-sprite xorshift64* state (read-only view)."""
+        return self._view("rng")
+
+    @property
+    def mirrored(self) -> np.ndarray:
+        """(n,) uint8 whether each sprite's current tile is a mirrored copy."""
+        return self.bundle.mirrored[self.sprite]
+
+    @property
+    def stats(self) -> dict:
+        """Counters for tests and readouts: steps, sprites, clamps."""
+        return {"steps": self.steps, "sprites": self._n,
+                "clamps": int(self._arrays["clamps"][:self._n].sum())}
+
+    # ------------------------------------------------------------- settings
+
+    @property
+    def temperature(self) -> float:
+        """Choice temperature: 0 is greedy; above 0 draws ``exp(-(F-min F)/(sigma*T))``."""
+        return self._temperature
+
+    @temperature.setter
+    def temperature(self, value: float) -> None:
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0):
+            raise VspriteError(f"temperature must be finite and >= 0, got {value!r}")
+        self._temperature = value
+        self._params[K.P_SIGMA_T] = self.bundle.sigma * value
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tank as two world points ``(lo, hi)``."""
+        return self._lo.copy(), self._hi.copy()
+
+    def _default_bounds(self):
+        bg = self.bundle.background
+        if bg is not None:
+            width, height = float(bg.shape[1]), float(bg.shape[0])
+        else:
+            # 16:9, at least 9 billboards high and room for four turns round.
+            height = max(9 * self.body_size, 4 * self._turn_distance())
+            width = 16 / 9 * height
+        depth = height / 2
+        if self.plane == "image":
+            return (-width / 2, -height / 2, -depth / 2), (width / 2, height / 2, depth / 2)
+        # A floor: x across, z into the picture, a little headroom in y.
+        return (-width / 2, 0.0, -height / 2), (width / 2, depth / 2, height / 2)
+
+    def set_bounds(self, bounds, wall_margin: float | None = None) -> None:
+        """Set the tank ``(lo, hi)`` and the wall margin (default: see class).
+
+        Sprites left outside a smaller tank are pushed back in by the safety net
+        at their next step (and counted in :attr:`clamps`).
+        """
+        try:
+            lo, hi = (np.asarray(b, np.float64).reshape(3) for b in bounds)
+        except (ValueError, TypeError):
+            raise VspriteError("bounds must be two points (x, y, z): (lo, hi)") from None
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi < lo).any():
+            raise VspriteError(f"bounds {lo.tolist()} .. {hi.tolist()} are not a finite box")
+        self._lo, self._hi = lo, hi
+        plane_lo, plane_hi = self._plane_box()
+        if ((plane_hi - plane_lo) <= 0).any():
+            raise VspriteError("bounds are flat in the motion plane")
+        p = self._params
+        p[K.P_LO_U], p[K.P_LO_V] = plane_lo
+        p[K.P_HI_U], p[K.P_HI_V] = plane_hi
+        if wall_margin is None:
+            wall_margin = min(self._turn_distance(), 0.25 * float((plane_hi - plane_lo).min()))
+        self.wall_margin = float(wall_margin)
+
+    def _turn_distance(self) -> float:
+        """How far a fast sprite swims while it turns round: the blend-in frames
+        and about 25 more."""
+        return self.typical_speed * (self.bundle.blend_frames + 25)
+
+    def _plane_box(self):
+        if self.plane == "image":
+            return self._lo[:2].copy(), self._hi[:2].copy()
+        return np.array([self._lo[0], -self._hi[2]]), np.array([self._hi[0], -self._lo[2]])
+
+    def to_plane(self, points) -> np.ndarray:
+        """World points (..., 3) to motion-plane coordinates (..., 2)."""
+        points = np.asarray(points, np.float64)
+        if self.plane == "image":
+            return points[..., :2].copy()
+        return np.stack([points[..., 0], -points[..., 2]], -1)
+
+    @property
+    def wall_margin(self) -> float:
+        """Distance from a wall at which the steering away from it begins."""
+        return self._params[K.P_WALL_MARGIN]
+
+    @wall_margin.setter
+    def wall_margin(self, value: float) -> None:
+        self._params[K.P_WALL_MARGIN] = _nonnegative("wall_margin", value)
+
+    @property
+    def wall_gain(self) -> float:
+        """Weight of the wall term at the wall (1 balances a unit goal there)."""
+        return self._params[K.P_WALL_GAIN]
+
+    @wall_gain.setter
+    def wall_gain(self, value: float) -> None:
+        self._params[K.P_WALL_GAIN] = _nonnegative("wall_gain", value)
+
+    @property
+    def wall_look(self) -> float:
+        """Walls are felt where a sprite will be this many steps ahead at its
+        present heading (default: the blend-in frames plus 15): time to turn."""
+        return self._params[K.P_WALL_LOOK]
+
+    @wall_look.setter
+    def wall_look(self, value: float) -> None:
+        self._params[K.P_WALL_LOOK] = _nonnegative("wall_look", value)
+
+    @property
+    def obstacle_margin(self) -> float:
+        """Distance from an obstacle's rim at which sprites start to avoid it."""
+        return self._params[K.P_OBST_MARGIN]
+
+    @obstacle_margin.setter
+    def obstacle_margin(self, value: float) -> None:
+        self._params[K.P_OBST_MARGIN] = _nonnegative("obstacle_margin", value)
+
+    @property
+    def obstacle_gain(self) -> float:
+        """Weight of the obstacle term at an obstacle's rim."""
+        return self._params[K.P_OBST_GAIN]
+
+    @obstacle_gain.setter
+    def obstacle_gain(self, value: float) -> None:
+        self._params[K.P_OBST_GAIN] = _nonnegative("obstacle_gain", value)
+
+    @property
+    def goal_epsilon(self) -> float:
+        """Combined goals shorter than this mean free play."""
+        return self._params[K.P_GOAL_EPS]
+
+    @goal_epsilon.setter
+    def goal_epsilon(self, value: float) -> None:
+        self._params[K.P_GOAL_EPS] = _nonnegative("goal_epsilon", value)
+
+    @property
+    def heading_trim(self) -> float:
+        """Gain of the heading trim (0 turns it off): how fast the lookup angle
+        between two direction tables is corrected so that the mean heading matches
+        a goal between the compass directions."""
+        return self._params[K.P_TRIM_GAIN]
+
+    @heading_trim.setter
+    def heading_trim(self, value: float) -> None:
+        self._params[K.P_TRIM_GAIN] = _nonnegative("heading_trim", value)
+
+    @property
+    def idle_radius(self) -> float:
+        """Mouse control: within this distance of the pointer a sprite idles on
+        the free-play table (default: half a billboard)."""
+        return self._params[K.P_IDLE_R]
+
+    @idle_radius.setter
+    def idle_radius(self, value: float) -> None:
+        self._params[K.P_IDLE_R] = _nonnegative("idle_radius", value)
+
+    @property
+    def resume_radius(self) -> float:
+        """Mouse control: an idling sprite steers for the pointer again once it is
+        farther than this (default: one billboard)."""
+        return self._params[K.P_RESUME_R]
+
+    @resume_radius.setter
+    def resume_radius(self, value: float) -> None:
+        self._params[K.P_RESUME_R] = _nonnegative("resume_radius", value)
+
+    @property
+    def flocking(self) -> FlockSettings:
+        """The flocking settings (a copy; change them with :meth:`set_flocking`)."""
+        return replace(self._flock)
+
+    def set_flocking(self, settings: FlockSettings | None = None, **changes) -> FlockSettings:
+        """Change flocking parameters: a whole :class:`FlockSettings` and/or fields
+        by name, e.g. ``world.set_flocking(alignment=0.0)``. Returns the new settings."""
+        new = replace(settings if settings is not None else self._flock)
+        for name, value in changes.items():
+            if not hasattr(new, name):
+                raise VspriteError(f"unknown flocking setting {name!r}")
+            setattr(new, name, int(value) if name == "every" and float(value).is_integer()
+                    else float(value))
+        new.check()
+        if new.every != self._flock.every:
+            # Spread the sprites evenly over the steps of the new period.
+            self._arrays["flock_phase"][:self._n] = np.arange(self._n) % new.every
+        self._flock = new
+        return replace(new)
+
+    def set_obstacles(self, centers=None, radii=None) -> None:
+        """Round obstacles that sprites steer around.
+
+        Parameters
+        ----------
+        centers : array_like of shape (m, 3)
+            World points; only their motion-plane coordinates matter (an obstacle
+            is a disc in the plane, extended along the plane's normal).
+        radii : array_like of shape (m,)
+            Radii in world units. ``None`` or empty removes all obstacles.
+        """
+        if centers is None or len(centers) == 0:
+            self._obstacles = np.zeros((0, 3), np.float32)
+            return
+        try:
+            centers = np.asarray(centers, np.float64).reshape(-1, 3)
+            radii = np.broadcast_to(np.asarray(radii, np.float64), (len(centers),))
+        except (ValueError, TypeError):
+            raise VspriteError("obstacles need centres of shape (m, 3) and m radii") from None
+        if not (np.isfinite(centers).all() and np.isfinite(radii).all()) or (radii < 0).any():
+            raise VspriteError("obstacles need finite centres and radii >= 0")
+        plane = self.to_plane(centers)
+        self._obstacles = np.ascontiguousarray(
+            np.column_stack([plane, radii]), np.float32)
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """(m, 3) obstacles as motion-plane centre (u, v) and radius."""
+        return _readonly(self._obstacles)
+
+    # --------------------------------------------------------------- sprites
+
+    def _ids(self, ids) -> np.ndarray:
+        """Validated sprite ids (None: all sprites)."""
+        if ids is None:
+            return np.arange(self._n)
+        if isinstance(ids, slice):
+            return np.arange(self._n)[ids]
+        arr = np.asarray(ids)
+        if arr.dtype == bool:
+            if arr.shape != (self._n,):
+                raise VspriteError(f"a boolean mask of sprites needs {self._n} entries")
+            return np.flatnonzero(arr)
+        if arr.dtype.kind not in "iu":
+            raise VspriteError(f"sprite ids must be integers, got {arr.dtype}")
+        arr = arr.reshape(-1).astype(np.int64)
+        if arr.size and (arr.min() < 0 or arr.max() >= self._n):
+            bad = arr[(arr < 0) | (arr >= self._n)][0]
+            raise VspriteError(f"sprite id {bad} is outside 0..{self._n - 1}")
+        return arr
+
+    def _tile_indices(self, sprite, count) -> np.ndarray:
+        n_tiles = self.bundle.n_sprites
+        arr = np.asarray(sprite)
+        if arr.dtype.kind not in "iu":
+            raise VspriteError(f"sprite (tile) indices must be integers, got {arr.dtype}")
+        try:
+            arr = np.broadcast_to(arr, (count,)).astype(np.int64)
+        except ValueError:
+            raise VspriteError(f"sprite indices must be one index or {count}") from None
+        if arr.size and (arr.min() < 0 or arr.max() >= n_tiles):
+            bad = arr[(arr < 0) | (arr >= n_tiles)][0]
+            raise VspriteError(f"sprite index {bad} is outside the bundle's 0..{n_tiles - 1}")
+        return arr.astype(np.int32)
+
+    def _positions(self, position, count) -> np.ndarray:
+        try:
+            pos = np.broadcast_to(np.asarray(position, np.float64), (count, 3))
+        except ValueError:
+            raise VspriteError(f"positions must have shape (3,) or ({count}, 3)") from None
+        if not np.isfinite(pos).all():
+            raise VspriteError("positions must be finite")
+        if ((pos < self._lo - 1e-6) | (pos > self._hi + 1e-6)).any():
+            raise VspriteError(f"positions must lie inside the bounds {self._lo.tolist()} .. "
+                               f"{self._hi.tolist()}")
+        return pos.astype(np.float32)
+
+    def _spawn_positions(self, count) -> np.ndarray:
+        lo, hi = self._lo.copy(), self._hi.copy()
+        inset = np.minimum(self.wall_margin, 0.45 * (hi - lo))
+        axes = [0, 1] if self.plane == "image" else [0, 2]
+        lo[axes] += inset[axes]
+        hi[axes] -= inset[axes]
+        pos = self._spawn_rng.uniform(lo, hi, size=(count, 3))
+        if self.plane == "ground":
+            pos[:, 1] = self._lo[1]
+        return pos.astype(np.float32)
+
+    def add(self, count: int = 1, position=None, controller="free", sprite=None,
+            role="prey", scale=1.0) -> np.ndarray:
+        """Add ``count`` sprites; return their ids.
+
+        Parameters
+        ----------
+        count : int
+            How many sprites to add.
+        position : array_like of shape (3,) or (count, 3), optional
+            World positions inside the bounds. Default: uniform in the tank, off
+            the walls (on the floor for a ground-plane bundle), from the world's seed.
+        controller : Controller, str or int
+            Initial controller of all of them (see :class:`Controller`).
+        sprite : int or array_like of int, optional
+            Starting sprite (tile) index; default: drawn from the world's seed.
+        role : Role or str
+            Flocking role, ``"prey"`` (default) or ``"predator"``.
+        scale : float or array_like
+            Size relative to the footage; the billboard and the speed scale with it.
+
+        Returns
+        -------
+        ndarray of int64
+            The new sprites' ids (consecutive).
+        """
+        count = int(count)
+        if count < 0:
+            raise VspriteError("cannot add a negative number of sprites")
+        mode = Controller.parse(controller)
+        role = Role.parse(role)
+        pos = self._spawn_positions(count) if position is None else self._positions(position, count)
+        if sprite is None:
+            start = self._spawn_rng.integers(0, self.bundle.n_sprites, count).astype(np.int32)
+        else:
+            start = self._tile_indices(sprite, count)
+        try:
+            scale = np.broadcast_to(np.asarray(scale, np.float64), (count,))
+        except ValueError:
+            raise VspriteError(f"scale must be one value or {count}") from None
+        if not np.isfinite(scale).all() or (scale <= 0).any():
+            raise VspriteError("scale must be finite and > 0")
+        if self._n + count > self._capacity:
+            self._allocate(max(self._n + count, 2 * self._capacity))
+        ids = np.arange(self._n, self._n + count)
+        a = self._arrays
+        a["position"][ids] = pos
+        a["previous_position"][ids] = pos
+        a["sprite"][ids] = start
+        a["goal"][ids] = 0
+        a["controller"][ids] = int(mode)
+        a["role"][ids] = int(role)
+        a["blend"][ids] = 0
+        a["sector"][ids] = -1
+        a["rng"][ids] = K.seed_states(self.seed, ids)
+        a["heading"][ids] = self.bundle.velocity[start] * scale[:, None]
+        a["scale"][ids] = scale
+        a["scripted_goal"][ids] = 0
+        a["clamps"][ids] = 0
+        a["trim"][ids] = 0
+        a["flock_goal"][ids] = 0
+        a["flock_phase"][ids] = ids % self._flock.every
+        self._n += count
+        self._modes_dirty = True
+        return ids
+
+    def set_controller(self, ids, mode) -> None:
+        """Switch sprites ``ids`` (None: all) to controller ``mode`` (any time)."""
+        ids = self._ids(ids)
+        mode = Controller.parse(mode)
+        if mode == Controller.FLOCK:
+            # No stale flocking goal from an earlier spell: free play until the
+            # sprite's first flocking update (within FlockSettings.every steps).
+            changed = ids[self._arrays["controller"][ids] != int(mode)]
+            self._arrays["flock_goal"][changed] = 0
+        self._arrays["controller"][ids] = int(mode)
+        self._modes_dirty = True
+
+    def set_role(self, ids, role) -> None:
+        """Set the flocking :class:`Role` of sprites ``ids`` (None: all)."""
+        ids = self._ids(ids)
+        self._arrays["role"][ids] = int(Role.parse(role))
+        self._modes_dirty = True
+
+    def set_scale(self, ids, scale) -> None:
+        """Set the size (and so the speed) of sprites ``ids`` relative to the footage."""
+        ids = self._ids(ids)
+        try:
+            scale = np.broadcast_to(np.asarray(scale, np.float64), ids.shape)
+        except ValueError:
+            raise VspriteError(f"scale must be one value or {len(ids)}") from None
+        if not np.isfinite(scale).all() or (scale <= 0).any():
+            raise VspriteError("scale must be finite and > 0")
+        self._arrays["scale"][ids] = scale
+
+    def set_sprite(self, ids, sprite) -> None:
+        """Jump sprites ``ids`` to sprite (tile) index ``sprite`` (range-checked)."""
+        ids = self._ids(ids)
+        self._arrays["sprite"][ids] = self._tile_indices(sprite, len(ids))
+
+    def set_position(self, ids, position) -> None:
+        """Move sprites ``ids`` to world ``position`` at once (no interpolation)."""
+        ids = self._ids(ids)
+        pos = self._positions(position, len(ids))
+        self._arrays["position"][ids] = pos
+        self._arrays["previous_position"][ids] = pos
+
+    def set_goal(self, ids, goal) -> None:
+        """Goal of scripted sprites ``ids`` (None: all), used by every later step.
+
+        Parameters
+        ----------
+        goal : float, array_like of shape (k,), (k, 2) or (1, 2), or None
+            A 0- or 1-D array holds angles in radians (0 = +x, counter-clockwise in
+            the motion plane); a 2-D array holds direction vectors (u, v). A NaN
+            angle, a zero vector or ``None`` means free play. One angle or one
+            vector (shape (1, 2)) is broadcast to all ``ids``.
+        """
+        ids = self._ids(ids)
+        if goal is None:
+            vec = np.zeros((len(ids), 2))
+        else:
+            g = np.asarray(goal, np.float64)
+            try:
+                if g.ndim == 2:
+                    vec = np.broadcast_to(g, (len(ids), 2)).copy()
+                else:
+                    angles = np.broadcast_to(g.reshape(-1) if g.ndim else g, (len(ids),))
+                    vec = np.stack([np.cos(angles), np.sin(angles)], 1)
+                    vec[~np.isfinite(angles)] = 0
+            except ValueError:
+                raise VspriteError(f"goal must be an angle, {len(ids)} angles, or vectors "
+                                   f"of shape (1, 2) or ({len(ids)}, 2); got shape "
+                                   f"{g.shape}") from None
+            if not np.isfinite(vec).all():
+                raise VspriteError("goal vectors must be finite (use a zero vector for none)")
+            norm = np.linalg.norm(vec, axis=1, keepdims=True)
+            vec = np.where(norm > 1e-12, vec / np.maximum(norm, 1e-12), 0.0)
+        self._arrays["scripted_goal"][ids] = vec
+
+    def set_keys(self, pressed) -> np.ndarray | None:
+        """Keys held now (names or glfw codes, see :func:`keys_to_goal`); returns the
+        keyboard goal, which every keyboard-controlled sprite follows."""
+        goal = keys_to_goal(pressed)
+        self.set_keyboard_goal(goal)
+        return goal
+
+    def set_keyboard_goal(self, goal) -> None:
+        """The keyboard sprites' goal as a plane vector, or ``None`` for free play."""
+        if goal is None:
+            self._params[K.P_KEY_U] = self._params[K.P_KEY_V] = 0.0
+            self._keys_goal = None
+            return
+        g = np.asarray(goal, np.float64)
+        if g.shape != (2,) or not np.isfinite(g).all():
+            raise VspriteError("keyboard goal must be a finite plane vector (u, v)")
+        norm = float(np.hypot(*g))
+        g = g / norm if norm > 1e-12 else np.zeros(2)
+        self._params[K.P_KEY_U], self._params[K.P_KEY_V] = g
+        self._keys_goal = g if norm > 1e-12 else None
+
+    @property
+    def keyboard_goal(self):
+        """The keyboard goal vector, or None (free play)."""
+        return None if self._keys_goal is None else self._keys_goal.copy()
+
+    def set_pointer(self, point) -> None:
+        """Target of mouse-controlled sprites: a world point on the motion plane
+        (projecting the mouse onto the plane is the camera's job), or ``None``
+        (no pointer: mouse sprites play freely)."""
+        if point is None:
+            self._pointer = None
+            self._params[K.P_PTR_SET] = 0.0
+            return
+        point = np.asarray(point, np.float64)
+        if point.shape != (3,) or not np.isfinite(point).all():
+            raise VspriteError("pointer must be a finite world point (x, y, z)")
+        self._pointer = point
+        self._params[K.P_PTR_U], self._params[K.P_PTR_V] = self.to_plane(point)
+        self._params[K.P_PTR_SET] = 1.0
+
+    @property
+    def pointer(self):
+        """The mouse target (world point) or None."""
+        return None if self._pointer is None else self._pointer.copy()
+
+    def goal_angle(self) -> np.ndarray:
+        """(n,) goal angle of the last step in radians, NaN for free play."""
+        g = self.goal
+        angle = np.arctan2(g[:, 1], g[:, 0])
+        angle[(g == 0).all(axis=1)] = np.nan
+        return angle
+
+    # ------------------------------------------------------------------ time
+
+    def _prepare(self) -> None:
+        """Per-call settings the kernels read: flocking, grid size, who flocks."""
+        n = self._n
+        p = self._params
+        if self._modes_dirty:
+            modes = self._arrays["controller"][:n]
+            self._any_flock = bool((modes == K.MODE_FLOCK).any())
+            self._any_predator = bool((self._arrays["role"][:n] == K.ROLE_PREDATOR).any())
+            self._modes_dirty = False
+        f = self._flock
+        p[K.P_NB_R] = f.neighbour_radius
+        p[K.P_SEP_R] = f.separation_radius
+        p[K.P_W_SEP] = f.separation
+        p[K.P_W_ALI] = f.alignment
+        p[K.P_W_COH] = f.cohesion
+        p[K.P_FEAR_R] = f.fear_radius
+        p[K.P_HUNT_R] = f.hunt_radius
+        p[K.P_W_FLEE] = f.flee
+        p[K.P_W_CHASE] = f.chase
+        p[K.P_FLOCK_EVERY] = f.every
+        p[K.P_USE_GRID] = 1.0 if self._any_flock else 0.0
+        p[K.P_HAS_PRED] = 1.0 if self._any_predator else 0.0
+        if not self._any_flock:
+            return
+        reach = max(f.neighbour_radius, f.separation_radius)
+        if self._any_predator:
+            reach = max(reach, f.fear_radius, f.hunt_radius)
+        extent = np.array([p[K.P_HI_U] - p[K.P_LO_U], p[K.P_HI_V] - p[K.P_LO_V]])
+        budget = max(_MIN_CELL_BUDGET, _MAX_CELLS_PER_SPRITE * n)
+        cell = max(f.neighbour_radius, math.sqrt(extent.prod() / budget))
+        cells = np.maximum(np.ceil(extent / cell), 1).astype(np.int64)
+        p[K.P_GRID_U0] = p[K.P_LO_U]
+        p[K.P_GRID_V0] = p[K.P_LO_V]
+        p[K.P_GRID_INV] = 1.0 / cell
+        p[K.P_GRID_GU], p[K.P_GRID_GV] = cells
+        p[K.P_GRID_RING] = math.ceil(reach / cell - 1e-9)
+        total = int(cells.prod())
+        if total != self._grid_cells:
+            self._grid = (np.zeros(total + 1, np.int32),) + self._grid[1:]
+            self._grid_cells = total
+
+    def step(self, steps: int = 1) -> None:
+        """Advance every sprite by ``steps`` simulation steps (frames of the footage).
+
+        The controllers' inputs (keys, pointer, scripted goals) stay as they are
+        for all of these steps.
+        """
+        steps = int(steps)
+        if steps <= 0 or self._n == 0:
+            self.steps += max(steps, 0)
+            return
+        self._prepare()
+        parallel = self._n >= PARALLEL_MIN_SPRITES if self.parallel is None else self.parallel
+        if parallel:
+            K.run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
+                                 self._tables, self._obstacles, self._grid,
+                                 numba.get_num_threads())
+        else:
+            K.run_steps_serial(self.steps, steps, self._n, self._params, self._state,
+                               self._tables, self._obstacles, self._grid)
+        self.steps += steps
+
+    def advance(self, dt: float) -> float:
+        """Let ``dt`` seconds of display time pass; return the draw interpolation.
+
+        Runs as many fixed steps of ``1 / bundle.fps`` seconds as have accumulated
+        (at most ``max_catch_up`` per call, so a stall does not snowball) and
+        returns the fraction of a step left over, for :meth:`draw_positions`.
+        """
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt >= 0):
+            raise VspriteError(f"dt must be finite and >= 0, got {dt!r}")
+        self._accumulator += dt
+        steps = int(self._accumulator / self.step_seconds)
+        if steps > self.max_catch_up:
+            self._accumulator -= (steps - self.max_catch_up) * self.step_seconds
+            steps = self.max_catch_up
+        self.step(steps)
+        self._accumulator = max(self._accumulator - steps * self.step_seconds, 0.0)
+        self._alpha = min(self._accumulator / self.step_seconds, 1.0)
+        return self._alpha
+
+    def draw_positions(self, alpha: float | None = None, out=None) -> np.ndarray:
+        """(n, 3) float32 positions to draw: between the last two steps by ``alpha``
+        (default: the fraction returned by the last :meth:`advance`)."""
+        alpha = self._alpha if alpha is None else float(alpha)
+        prev = self._arrays["previous_position"][:self._n]
+        cur = self._arrays["position"][:self._n]
+        if out is None:
+            out = np.empty((self._n, 3), np.float32)
+        np.subtract(cur, prev, out=out)
+        out *= np.float32(alpha)
+        out += prev
+        return out
+
+    def __repr__(self):
+        return (f"<World {self._n} sprites, plane {self.plane}, bounds "
+                f"{self._lo.tolist()}..{self._hi.tolist()}>")
+
+
+def _kernel_tables(bundle: Bundle) -> tuple:
+    """The bundle's tables in the layout the step kernel reads.
+
+    ``future[n, j, d]`` is the part of ``F^n_d[i->j]`` that depends on the target
+    ``j`` only (FORMAT.md): ``direction_cost[d, j] + alpha * value_direction[d, 0, j]``
+    for ``n = 0`` and ``alpha * value_direction[d, n-1, j]`` for ``n >= 1``;
+    ``free_future[j] = alpha * value_free[j]``. With the direction last, the two
+    directions an interpolation needs sit side by side in memory.
+    """
+    alpha = np.float64(bundle.alpha)
+    value = bundle.value_direction.astype(np.float64)               # (D, L, N)
+    future = np.empty((value.shape[1],) + value.shape[2:] + value.shape[:1], np.float32)
+    future[0] = (bundle.direction_cost.astype(np.float64) + alpha * value[:, 0]).T
+    for level in range(1, value.shape[1]):
+        future[level] = (alpha * value[:, level - 1]).T
+    # Direction lookup: dir_bin[i] is the last direction at or before the start
+    # of angle bin i (the last direction for bins before the first one), and
+    # dir_inv_gap[d] the inverse angle from direction d to the next one.
+    directions = bundle.directions.astype(np.float32)
+    n_bins = 4096
+    starts = np.arange(n_bins) * (2 * np.pi / n_bins)
+    dir_bin = np.searchsorted(directions.astype(np.float64), starts, side="right") - 1
+    dir_bin[dir_bin < 0] = len(directions) - 1
+    gap = np.diff(np.append(directions.astype(np.float64), directions[0] + 2 * np.pi))
+    return (
+        np.ascontiguousarray(bundle.velocity, np.float32),
+        np.ascontiguousarray(bundle.edge_offsets, np.int64),
+        np.ascontiguousarray(bundle.edge_target, np.int32),
+        np.ascontiguousarray(bundle.edge_cost, np.float32),
+        directions,
+        dir_bin.astype(np.int32),
+        (1.0 / gap).astype(np.float64),
+        np.ascontiguousarray(future),
+        np.ascontiguousarray(alpha * bundle.value_free.astype(np.float64), np.float32),
+    )
+
+
+def _nonnegative(name, value) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0):
+        raise VspriteError(f"{name} must be finite and >= 0, got {value!r}")
+    return value

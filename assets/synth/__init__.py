@@ -1,0 +1,39 @@
+"""Synthetic footage with known ground truth (``vsprite synth SCENE``).
+
+Scenes are listed in :data:`SCENES` (see ``_scenes.py``). The fish tank:
+
+>>> from assets.synth import FishtankScene                    # doctest: +SKIP
+>>> scene = FishtankScene(frames=300, seed=1, fish=2)         # doctest: +SKIP
+>>> frame, truth = scene.render(0)   # (H, W, 3) uint8, masks and centroids
+
+:func:`write_fishtank` writes a video plus ``NAME.truth.npz``
+(:class:`FishtankTruth`, read back with :func:`load_truth`).
+
+Importing this package is cheap; the numpy-based parts load on first use.
+"""
+
+from ._scenes import SCENES, Scene, scene_names
+
+_LAZY = {
+    "FishtankScene": "._fishtank",
+    "Camera": "._fishtank",
+    "simulate_paths": "._fishtank",
+    "make_background": "._fishtank",
+    "FrameTruth": "._fishtank",
+    "FishtankTruth": "._truth",
+    "load_truth": "._truth",
+    "truth_path_for": "._truth",
+    "write_fishtank": "._write",
+}
+
+__all__ = ["SCENES", "Scene", "scene_names", *sorted(_LAZY)]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,103 @@
+"""The registry behind ``vsprite synth SCENE``: one entry per synthetic scene.
+
+Each scene adds its own options to its sub-parser and writes its footage (plus a
+ground-truth file beside it). Importing this module is cheap: scene code, numpy
+included, loads only when a scene runs. A later scene (a pendulum, a periodic
+clip) adds one :class:`Scene` to :data:`SCENES`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One synthetic scene.
+
+    Attributes
+    ----------
+    name : str
+        The ``SCENE`` word on the command line.
+    help : str
+        One line for ``vsprite synth --help``.
+    add_arguments : callable
+        ``add_arguments(parser)`` adds the scene's options (``-o`` is added for it).
+    write : str
+        ``"module:function"``; the function takes the parsed ``args`` and writes
+        ``args.output`` plus its ground truth, returning the written paths.
+    """
+
+    name: str
+    help: str
+    add_arguments: object
+    write: str
+
+    def run(self, args):
+        module, func = self.write.split(":")
+        return getattr(importlib.import_module(module), func)(args)
+
+
+def _size(text: str) -> tuple[int, int]:
+    import argparse
+
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 480x360, got {text!r}")
+    if w < 64 or h < 64 or w > 4096 or h > 4096:
+        raise argparse.ArgumentTypeError(f"frame size {text} out of range (64..4096 each)")
+    return w, h
+
+
+def _positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _fishtank_arguments(p) -> None:
+    p.add_argument("--frames", type=_positive_int, default=1800,
+                   help="number of frames (default 1800: 60 s at 30 fps)")
+    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--fish", type=_positive_int, default=1, help="number of fish (default 1)")
+    p.add_argument("--size", type=_size, default=(480, 360), metavar="WxH",
+                   help="frame size (default 480x360)")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate (default 30)")
+
+
+SCENES = {
+    "fishtank": Scene(
+        name="fishtank",
+        help="fish swimming in a tank in all 8 directions at varying depth "
+             "(video + .truth.npz with masks, centroids, depths, velocities)",
+        add_arguments=_fishtank_arguments,
+        write="assets.synth._write:write_fishtank_from_args",
+    ),
+}
+
+# Clips with known structure for video textures (vsprite texture).
+from . import _texture_scenes as _tex  # noqa: E402  (cheap: no numpy at import)
+
+SCENES.update({
+    "pendulum": Scene("pendulum", "a pendulum that swings, slows and comes to rest while the "
+                      "light dims (video + .truth.npz)", _tex.pendulum_arguments,
+                      "assets.synth._texture_scenes:write_pendulum"),
+    "periodic": Scene("periodic", "a strictly periodic motion plus noise (video + "
+                      ".truth.npz with the period)", _tex.periodic_arguments,
+                      "assets.synth._texture_scenes:write_periodic"),
+    "backforth": Scene("backforth", "a block sliding forward and back with pauses (video + "
+                       ".truth.npz with the turning frames)", _tex.backforth_arguments,
+                       "assets.synth._texture_scenes:write_backforth"),
+})
+
+
+def scene_names() -> list[str]:
+    return sorted(SCENES)

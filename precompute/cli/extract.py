@@ -1,0 +1,152 @@
+"""`vsprite extract VIDEO -o NAME.sprites`: cut the creature out of every frame.
+
+``add_extract_options`` and ``extract_from_args`` are shared with ``vsprite make``
+(extract and build in one go).
+"""
+
+from __future__ import annotations
+
+HELP = "footage -> .sprites: alpha-matted, perspective-corrected sprites with velocities"
+
+DESCRIPTION = """\
+Cut the moving creature(s) out of footage filmed by a fixed camera and write
+alpha-matted tiles with depth and velocity (the input of `vsprite build`).
+
+The background is the per-pixel median of a subsample of frames by default;
+pixels farther than a threshold from it (automatic: 4x the local noise level)
+are foreground. Masks are cleaned (opening, closing, holes filled), creatures
+are tracked by position, and a run of consecutive sprites ends where a creature
+touches the border, merges with another, or disappears.
+"""
+
+
+def _positive_float(text):
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _nonnegative_float(text):
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def _positive_int(text):
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
+def add_extract_options(parser) -> None:
+    """Add every extraction option, the footage options included.
+
+    Not added: the positional input and ``-o`` (each command has its own).
+    """
+    from precompute.footage import add_footage_options
+
+    add_footage_options(parser)
+    g = parser.add_argument_group("extraction")
+    g.add_argument("--background", default="median", metavar="MODEL",
+                   help="median (default: per-pixel median of a subsample), running (running "
+                        "median, for slow lighting drift), an image file of the empty scene, "
+                        "or a key colour such as '#00ff00'")
+    g.add_argument("--threshold", type=_positive_float, default=None,
+                   help="colour distance (0..441) above which a pixel is foreground "
+                        "(default: automatic, 4x the local noise level)")
+    g.add_argument("--objects", type=_positive_int, default=1, metavar="N",
+                   help="creatures to track at once (default 1)")
+    g.add_argument("--min-area", type=_positive_float, default=None, metavar="PX",
+                   help="smallest blob kept, in pixels (default 0.05%% of the frame, >= 30)")
+    g.add_argument("--tile", type=_positive_int, default=64, metavar="PX",
+                   help="tile size in pixels (default 64)")
+    g.add_argument("--plane", choices=("image", "ground"), default="image",
+                   help="motion plane: image (side view, default) or ground (a floor seen "
+                        "obliquely: depth from the row of the lowest point)")
+    g.add_argument("--depth-cue", choices=("area", "row", "fused"), default=None,
+                   help="depth from 1/sqrt(area), from the image row of the lowest point, or "
+                        "both fused (default: area for --plane image, row for ground)")
+    g.add_argument("--horizon", type=float, default=None, metavar="ROW",
+                   help="horizon row for the row cue (default: fitted from the footage)")
+    g.add_argument("--fov", type=_positive_float, default=60.0, metavar="DEG",
+                   help="horizontal field of view, for the ground plane's forward axis "
+                        "(default 60)")
+    g.add_argument("--feather", type=_nonnegative_float, default=1.0, metavar="PX",
+                   help="softness of the alpha edge, px (default 1)")
+    g.add_argument("--min-run", type=_positive_int, default=4, metavar="N",
+                   help="drop runs shorter than N frames (default 4)")
+    g.add_argument("--mirror", action="store_true",
+                   help="add horizontally mirrored sprites (velocity x negated) as extra runs")
+
+
+def extract_options(args) -> dict:
+    """The extraction options of ``args`` as a JSON-able dict (for the file's metadata)."""
+    names = ("start", "end", "fps", "background", "threshold", "objects", "min_area", "tile",
+             "plane", "depth_cue", "horizon", "fov", "feather", "min_run", "mirror")
+    return {n: getattr(args, n, None) for n in names}
+
+
+def extract_from_args(args, input_path):
+    """Run extraction with the options of :func:`add_extract_options`.
+
+    Shows progress bars and prints the closing summary to stderr; returns the
+    :class:`~precompute.extract.SpriteSet` without writing it.
+    """
+    import sys
+
+    from precompute.extract import extract_sprites
+
+    options = extract_options(args)
+    sprites = extract_sprites(
+        input_path, background=args.background, threshold=args.threshold,
+        objects=args.objects, min_area=args.min_area, tile=args.tile, plane=args.plane,
+        depth_cue=args.depth_cue, horizon=args.horizon, fov=args.fov, feather=args.feather,
+        mirror=args.mirror, min_run=args.min_run, start=args.start, end=args.end,
+        fps=args.fps, progress=True, options=options,
+        producer=f"vsprite extract {input_path}")
+    mirrored = int(sprites.meta.get("mirrored_sprites", 0))
+    print(f"vsprite: {sprites.stats.summary(mirrored)}", file=sys.stderr)
+    return sprites
+
+
+def register(subparsers):
+    import argparse
+
+    p = subparsers.add_parser("extract", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", help="video file, animated GIF, or folder of numbered images")
+    p.add_argument("-o", "--output", required=True, metavar="NAME.sprites",
+                   help="output sprites file")
+    add_extract_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    import sys
+
+    from engine.io import check_output_path
+    from precompute.extract import save_sprites
+
+    check_output_path(args.output)  # before minutes of work, not after
+    sprites = extract_from_args(args, args.input)
+    save_sprites(args.output, sprites.meta, sprites.arrays())
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0

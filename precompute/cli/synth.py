@@ -1,0 +1,36 @@
+"""`vsprite synth SCENE -o OUT`: synthetic footage with a ground-truth file beside it."""
+
+from __future__ import annotations
+
+HELP = "generate synthetic footage with ground truth (e.g. `vsprite synth fishtank -o tank.mp4`)"
+
+
+def register(subparsers):
+    from assets.synth import SCENES
+
+    p = subparsers.add_parser("synth", help=HELP, description=HELP)
+    scenes = p.add_subparsers(title="scenes", metavar="SCENE", dest="scene")
+    for name in sorted(SCENES):
+        scene = SCENES[name]
+        sp = scenes.add_parser(name, help=scene.help, description=scene.help)
+        sp.add_argument("-o", "--output", required=True,
+                        help="output video (.mp4, .gif, or a folder name for PNGs); the "
+                             "ground truth goes beside it as NAME.truth.npz")
+        scene.add_arguments(sp)
+        sp.set_defaults(func=run)
+    p.set_defaults(func=_no_scene, synth_parser=p)
+
+
+def _no_scene(args):
+    args.synth_parser.print_help()
+    return 2
+
+
+def run(args):
+    import sys
+
+    from assets.synth import SCENES
+
+    video, truth = SCENES[args.scene].run(args)
+    print(f"wrote {video} and {truth}", file=sys.stderr)
+    return 0

@@ -1,0 +1,33 @@
+"""Footage to sprites: background subtraction, mattes, tracking, depth, velocity.
+
+>>> from precompute.extract import extract_sprites, save_sprites      # doctest: +SKIP
+>>> sprites = extract_sprites("tank.mp4", objects=1)                # doctest: +SKIP
+>>> len(sprites), sprites.tile_size, sprites.meta["tile_scale"]     # doctest: +SKIP
+
+:func:`extract_sprites` returns a :class:`SpriteSet` (the ``.sprites`` schema,
+see ``engine/bundle/FORMAT.md``); :func:`save_sprites` / :func:`load_sprites`
+write and read the file. The extraction modules (numba, scipy) load on first use.
+"""
+
+from ._sprites_file import SPRITES_SCHEMA, SpriteSet, load_sprites, save_sprites
+
+_LAZY = {
+    "extract_sprites": "._extract",
+    "ExtractStats": "._extract",
+    "PLANES": "._extract",
+    "DEPTH_CUES": "._extract",
+    "parse_background": "._background",
+    "BackgroundSpec": "._background",
+}
+
+__all__ = ["SPRITES_SCHEMA", "SpriteSet", "load_sprites", "save_sprites", *sorted(_LAZY)]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,307 @@
+"""Compiled per-pixel kernels of extraction (numba, cached on disk).
+
+The full-frame work per frame is one pass over every other pixel of every other
+row: the squared colour distance to the background, the threshold, and a count
+of foreground samples per ``block x block`` cell. Only the cells that fill up
+get a full-resolution mask (:func:`foreground_window`), and only those crops see
+morphology, so the cost follows the creatures, not the frame size. The running
+median background visits every pixel anyway (it updates the plate), so it makes
+the full mask in the same pass.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def foreground_coarse(frame, background, gain, tau2, block, step, counts):
+    """Count foreground samples per cell, testing every ``step``-th pixel and row.
+
+    A pixel is foreground when ``|frame - gain * background|^2 > tau2[y, x]``.
+
+    Parameters
+    ----------
+    frame : (H, W, 3) uint8
+    background : (H, W, 3) float32
+    gain : float
+        Global lighting gain of this frame relative to the background.
+    tau2 : (H, W) float32
+        Squared colour-distance threshold per pixel.
+    block : int
+        Cell size of ``counts``.
+    step : int
+        Test pixels ``step // 2 + k * step`` in both directions.
+    counts : (ceil(H/block), ceil(W/block)) int32, out
+        Foreground samples per cell.
+    """
+    H, W = tau2.shape
+    counts[:] = 0
+    off = step // 2
+    for y in range(off, H, step):
+        by = y // block
+        for x in range(off, W, step):
+            d0 = np.float32(frame[y, x, 0]) - gain * background[y, x, 0]
+            d1 = np.float32(frame[y, x, 1]) - gain * background[y, x, 1]
+            d2 = np.float32(frame[y, x, 2]) - gain * background[y, x, 2]
+            if d0 * d0 + d1 * d1 + d2 * d2 > tau2[y, x]:
+                counts[by, x // block] += 1
+
+
+@njit(cache=True, nogil=True)
+def foreground_window(frame, background, gain, tau2, x0, y0, x1, y1, out):
+    """Full-resolution foreground mask of the window ``[y0:y1, x0:x1]`` into ``out``."""
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            d0 = np.float32(frame[y, x, 0]) - gain * background[y, x, 0]
+            d1 = np.float32(frame[y, x, 1]) - gain * background[y, x, 1]
+            d2 = np.float32(frame[y, x, 2]) - gain * background[y, x, 2]
+            out[y - y0, x - x0] = d0 * d0 + d1 * d1 + d2 * d2 > tau2[y, x]
+
+
+@njit(cache=True, nogil=True)
+def lighting_gain(frame, plate_luma, step, lo, hi):
+    """Median ratio of frame to plate brightness on a sparse grid.
+
+    ``plate_luma`` is the plate's R+G+B at every ``step``-th pixel and row (offset
+    ``step // 2``); points darker than 30 are skipped. A creature covers a
+    minority of the points, so the median is the global lighting change. The
+    median comes from a 1024-bin histogram over ``[lo, hi]`` (linear time), which
+    is also the clamp.
+    """
+    gh, gw = plate_luma.shape
+    bins = 1024
+    hist = np.zeros(bins, np.int64)
+    n = 0
+    off = step // 2
+    width = (hi - lo) / bins
+    for i in range(gh):
+        y = off + i * step
+        for j in range(gw):
+            pl = plate_luma[i, j]
+            if pl <= 30.0:
+                continue
+            x = off + j * step
+            f = np.float32(frame[y, x, 0]) + np.float32(frame[y, x, 1]) + np.float32(frame[y, x, 2])
+            k = int((f / pl - lo) / width)
+            hist[min(max(k, 0), bins - 1)] += 1
+            n += 1
+    if n == 0:
+        return 1.0
+    half = (n + 1) // 2
+    acc = 0
+    for k in range(bins):
+        acc += hist[k]
+        if acc >= half:
+            return lo + (k + 0.5) * width
+    return 1.0
+
+
+@njit(cache=True, nogil=True)
+def foreground_running(frame, background, tau2, step, block, mask, counts):
+    """Threshold every pixel into ``mask`` and count per cell (as
+    :func:`foreground_coarse` with ``step = 1``, no gain), then move the
+    background towards the frame.
+
+    The background is an approximate running median (a sigma-delta estimator):
+    each channel moves by at most ``step`` levels per frame towards the frame, so it
+    follows slow lighting drift but not a creature passing by. Under foreground
+    pixels it moves 16 times slower still, so a creature that pauses is not
+    absorbed quickly.
+    """
+    H, W = mask.shape
+    counts[:] = 0
+    slow = step / 16.0
+    for y in range(H):
+        by = y // block
+        for x in range(W):
+            d0 = np.float32(frame[y, x, 0]) - background[y, x, 0]
+            d1 = np.float32(frame[y, x, 1]) - background[y, x, 1]
+            d2 = np.float32(frame[y, x, 2]) - background[y, x, 2]
+            fg = d0 * d0 + d1 * d1 + d2 * d2 > tau2[y, x]
+            s = slow if fg else step
+            if fg:
+                mask[y, x] = 1
+                counts[by, x // block] += 1
+            else:
+                mask[y, x] = 0
+            background[y, x, 0] += min(max(d0, -s), s)
+            background[y, x, 1] += min(max(d1, -s), s)
+            background[y, x, 2] += min(max(d2, -s), s)
+
+
+@njit(cache=True, nogil=True)
+def window_distance(frame, background, gain, x0, y0, x1, y1, out):
+    """Colour distance ``|frame - gain * background|`` over a window, into ``out``."""
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            acc = np.float32(0.0)
+            for c in range(3):
+                d = np.float32(frame[y, x, c]) - gain * background[y, x, c]
+                acc += d * d
+            out[y - y0, x - x0] = np.sqrt(acc)
+
+
+@njit(cache=True, nogil=True)
+def median_distance(frames, background, gains, out):
+    """Per-pixel median over ``(S, H, W, 3)`` samples of ``|frame - gain * background|``.
+
+    The local noise level: a creature covers any one pixel in a minority of the
+    samples, so it does not move the median.
+    """
+    S, h, w, _ = frames.shape
+    buf = np.empty(S, np.float32)
+    for y in range(h):
+        for x in range(w):
+            for i in range(S):
+                g = gains[i]
+                acc = np.float32(0.0)
+                for c in range(3):
+                    d = np.float32(frames[i, y, x, c]) - g * background[y, x, c]
+                    acc += d * d
+                buf[i] = acc
+            out[y, x] = np.sqrt(np.median(buf))
+
+
+@njit(cache=True, nogil=True)
+def _sat_box(sat, base, h, w, c, xa, ya, xb, yb):
+    """Integral of channel ``c`` over the box ``[xa, xb] x [ya, yb]`` (pixel units,
+    pixel ``i`` spans ``[i - 0.5, i + 0.5]``) from a summed-area table; the table
+    is interpolated bilinearly, which is exact for a piecewise-constant image."""
+    total = 0.0
+    for corner in range(4):
+        x = xb if corner & 1 else xa
+        y = yb if corner & 2 else ya
+        sign = 1.0 if (corner == 0 or corner == 3) else -1.0
+        # SAT entry (i, j) = sum of pixels [0, i) x [0, j); continuous coordinate
+        # t maps to table position t + 0.5.
+        tx = min(max(x + 0.5, 0.0), float(w))
+        ty = min(max(y + 0.5, 0.0), float(h))
+        ix = min(int(tx), w - 1)
+        iy = min(int(ty), h - 1)
+        fx = tx - ix
+        fy = ty - iy
+        stride = (w + 1) * 4
+        p00 = sat[base + iy * stride + ix * 4 + c]
+        p01 = sat[base + iy * stride + (ix + 1) * 4 + c]
+        p10 = sat[base + (iy + 1) * stride + ix * 4 + c]
+        p11 = sat[base + (iy + 1) * stride + (ix + 1) * 4 + c]
+        v = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
+        total += sign * v
+    return total
+
+
+@njit(cache=True, nogil=True)
+def render_tiles(pixels, offsets, shapes, origins, centroids, scales, tile, out):
+    """Resample premultiplied RGBA crops into square tiles centred on the centroid.
+
+    Parameters
+    ----------
+    pixels : (P,) uint8
+        All crops, each ``(h, w, 4)`` in C order, concatenated.
+    offsets : (n,) int64
+        Start of each crop in ``pixels``.
+    shapes : (n, 2) int64
+        ``h, w`` of each crop.
+    origins : (n, 2) float64
+        Frame coordinates ``x0, y0`` of each crop's pixel ``(0, 0)``.
+    centroids : (n, 2) float64
+        Frame coordinates of the centroid, which lands on the tile centre
+        ``(tile / 2, tile / 2)`` (continuous tile coordinates, pixel ``i`` spans
+        ``[i, i + 1]``).
+    scales : (n,) float64
+        Tile pixels per source pixel.
+    tile : int
+    out : (n, tile, tile, 4) uint8
+
+    Enlarging samples bilinearly. Shrinking averages the source over each tile
+    pixel's footprint exactly (a summed-area table per crop), so large creatures
+    in small tiles neither alias nor cost more per tile pixel.
+    """
+    n = offsets.shape[0]
+    half = tile / 2.0
+    for i in range(n):
+        h = shapes[i, 0]
+        w = shapes[i, 1]
+        base = offsets[i]
+        inv = 1.0 / scales[i]
+        cx = centroids[i, 0] - origins[i, 0]
+        cy = centroids[i, 1] - origins[i, 1]
+        if scales[i] < 1.0:
+            sat = np.zeros((h + 1) * (w + 1) * 4, np.float64)
+            stride = (w + 1) * 4
+            for y in range(h):
+                for x in range(w):
+                    for c in range(4):
+                        sat[(y + 1) * stride + (x + 1) * 4 + c] = (
+                            pixels[base + (y * w + x) * 4 + c]
+                            + sat[y * stride + (x + 1) * 4 + c]
+                            + sat[(y + 1) * stride + x * 4 + c]
+                            - sat[y * stride + x * 4 + c])
+            area = inv * inv
+            for ty in range(tile):
+                ya = cy + (ty - half) * inv
+                yb = ya + inv
+                if yb < -0.5 or ya > h - 0.5:
+                    for tx in range(tile):
+                        for c in range(4):
+                            out[i, ty, tx, c] = 0
+                    continue
+                for tx in range(tile):
+                    xa = cx + (tx - half) * inv
+                    xb = xa + inv
+                    for c in range(4):
+                        v = _sat_box(sat, 0, h, w, c, xa, ya, xb, yb) / area
+                        out[i, ty, tx, c] = min(255, max(0, int(v + 0.5)))
+            continue
+        for ty in range(tile):
+            v = cy + (ty + 0.5 - half) * inv
+            for tx in range(tile):
+                u = cx + (tx + 0.5 - half) * inv
+                a0 = 0.0
+                a1 = 0.0
+                a2 = 0.0
+                a3 = 0.0
+                x0 = int(np.floor(u))
+                y0 = int(np.floor(v))
+                fx = u - x0
+                fy = v - y0
+                for dy in range(2):
+                    yy = y0 + dy
+                    if yy < 0 or yy >= h:
+                        continue
+                    wy = fy if dy else 1.0 - fy
+                    for dx in range(2):
+                        xx = x0 + dx
+                        if xx < 0 or xx >= w:
+                            continue
+                        wgt = wy * (fx if dx else 1.0 - fx)
+                        p = base + (yy * w + xx) * 4
+                        a0 += wgt * pixels[p]
+                        a1 += wgt * pixels[p + 1]
+                        a2 += wgt * pixels[p + 2]
+                        a3 += wgt * pixels[p + 3]
+                out[i, ty, tx, 0] = min(255, int(a0 + 0.5))
+                out[i, ty, tx, 1] = min(255, int(a1 + 0.5))
+                out[i, ty, tx, 2] = min(255, int(a2 + 0.5))
+                out[i, ty, tx, 3] = min(255, int(a3 + 0.5))
+
+
+def render_tile_batch(crops, origins, centroids, scales, tile: int) -> np.ndarray:
+    """Python front of :func:`render_tiles` for a list of ``(h, w, 4)`` uint8 crops."""
+    n = len(crops)
+    out = np.zeros((n, tile, tile, 4), np.uint8)
+    if n == 0:
+        return out
+    shapes = np.array([c.shape[:2] for c in crops], np.int64).reshape(n, 2)
+    sizes = shapes[:, 0] * shapes[:, 1] * 4
+    offsets = np.zeros(n, np.int64)
+    offsets[1:] = np.cumsum(sizes)[:-1]
+    pixels = np.concatenate([c.reshape(-1) for c in crops])
+    render_tiles(pixels, offsets, shapes, np.asarray(origins, np.float64).reshape(n, 2),
+                 np.asarray(centroids, np.float64).reshape(n, 2),
+                 np.asarray(scales, np.float64).reshape(n), int(tile), out)
+    # Premultiplied: colour never exceeds alpha (rounding could break it by 1).
+    np.minimum(out[..., :3], out[..., 3:4], out=out[..., :3])
+    return out

@@ -1,0 +1,430 @@
+"""Open footage: any video FFmpeg reads (PyAV), an animated GIF, or a folder of images.
+
+Every source streams: frames are decoded one at a time, so memory does not grow
+with the length of the clip. Frames are numbered from 0 in presentation order;
+``start``/``end`` (end exclusive) select a range, and the numbers a source yields
+stay those of the whole clip.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import re
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from engine.errors import VspriteError
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm"}
+DEFAULT_FPS = 30.0
+
+
+class Footage:
+    """An opened clip.
+
+    Attributes
+    ----------
+    path : Path
+        The file or folder.
+    fps : float
+        Frame rate (frames per second).
+    size : (int, int)
+        Frame width and height in pixels.
+    start : int
+        First frame of the selected range.
+    end : int or None
+        One past the last frame of the range, if given.
+    frame_count : int or None
+        Number of frames in the range: exact for image folders and GIFs, the
+        container's estimate for videos, None when unknown.
+
+    Iterating yields ``(index, frame)`` with ``frame`` an ``(H, W, 3)`` uint8 RGB
+    array that the caller may keep. Each iteration decodes the clip afresh.
+    """
+
+    kind = "footage"
+
+    def __init__(self, path: Path, fps: float, size: tuple[int, int], total: int | None,
+                 start: int, end: int | None):
+        self.path = path
+        self.fps = float(fps)
+        self.size = (int(size[0]), int(size[1]))
+        self.start = int(start)
+        self.end = None if end is None else int(end)
+        self._total = total
+        stop = total if end is None else (end if total is None else min(end, total))
+        self.frame_count = None if stop is None else max(0, stop - self.start)
+
+    @property
+    def width(self) -> int:
+        return self.size[0]
+
+    @property
+    def height(self) -> int:
+        return self.size[1]
+
+    def _in_range(self, index: int) -> bool:
+        return index >= self.start and (self.end is None or index < self.end)
+
+    def frames(self, select=None, prefetch: int = 0):
+        """Yield ``(index, frame)`` for the frames of the range.
+
+        Parameters
+        ----------
+        select : callable, optional
+            ``select(index) -> bool``; frames it rejects are decoded (videos
+            cannot skip) but not converted to RGB, which is much cheaper.
+        prefetch : int
+            Decode this many frames ahead in a background thread (0: no thread).
+        """
+        if prefetch > 0:
+            # The decoding thread takes one core, the caller the other: FFmpeg's
+            # own frame threads would compete with the caller for both.
+            return _prefetched(self._frames(select, threads="SLICE"), prefetch)
+        return self._frames(select)
+
+    def __iter__(self):
+        return self.frames()
+
+    def sample(self, count: int) -> list:
+        """Up to ``count`` frames spread evenly over the range, cheaply.
+
+        Returns a list of ``(index, frame)``. Videos decode only keyframes when
+        there are enough of them, and otherwise skip the frames nothing else
+        refers to (B-frames), taking the decoded frame nearest each target; so
+        the indices are close to, not exactly, an even spread.
+        """
+        total = self.frame_count
+        if total is None:  # unknown length: count first (decoding only)
+            total = sum(1 for _ in self.frames(select=lambda i: False)) or 1
+        n = max(1, min(count, total))
+        picks = set((np.round(np.linspace(0, total - 1, n)).astype(np.int64)
+                     + self.start).tolist())
+        return list(self.frames(select=picks.__contains__))
+
+    def _frames(self, select, threads="AUTO"):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _check_frame(self, index, frame, name=None):
+        h, w = frame.shape[:2]
+        if (w, h) != self.size:
+            where = name or f"frame {index}"
+            raise VspriteError(f"{self.path}: {where} is {w}x{h}, but the clip is "
+                               f"{self.size[0]}x{self.size[1]}")
+
+    def __repr__(self):
+        return (f"<{type(self).__name__} {self.path} {self.size[0]}x{self.size[1]} "
+                f"@{self.fps:g} fps, frames={self.frame_count}>")
+
+
+class _VideoFootage(Footage):
+    kind = "video"
+
+    def __init__(self, path, start, end, fps):
+        import av
+
+        try:
+            container = av.open(os.fspath(path))
+        except av.error.EOFError:
+            raise VspriteError(f"{path}: video has no frames (the file ends before the "
+                               f"first one)") from None
+        except av.error.FFmpegError as exc:
+            raise VspriteError(f"{path}: not a video file (FFmpeg cannot read it: "
+                               f"{_ffmpeg_reason(exc)})") from None
+        try:
+            if not container.streams.video:
+                raise VspriteError(f"{path}: not a video file (no video stream)")
+            stream = container.streams.video[0]
+            rate = stream.average_rate or stream.guessed_rate or stream.base_rate
+            video_fps = float(rate) if rate else DEFAULT_FPS
+            total = int(stream.frames) if stream.frames else None
+            if total is None and stream.duration and stream.time_base:
+                total = int(round(float(stream.duration * stream.time_base) * video_fps)) or None
+            if total is None and container.duration:
+                total = int(round(container.duration / 1e6 * video_fps)) or None
+            size = (stream.codec_context.width, stream.codec_context.height)
+        finally:
+            container.close()
+        if size[0] <= 0 or size[1] <= 0:
+            raise VspriteError(f"{path}: not a video file (video stream has no picture size)")
+        self._video_fps = video_fps
+        super().__init__(Path(path), fps or video_fps, size, total, start, end)
+
+    def _index_of(self, stream, pts) -> int:
+        t0 = stream.start_time or 0
+        return int(round(float((pts - t0) * stream.time_base) * self._video_fps))
+
+    def sample(self, count: int) -> list:
+        import av
+
+        container = av.open(os.fspath(self.path))
+        try:
+            stream = container.streams.video[0]
+            keys = sorted(self._index_of(stream, p.pts) for p in container.demux(stream)
+                          if p.is_keyframe and p.pts is not None)
+        except av.error.FFmpegError:
+            keys = []
+        finally:
+            container.close()
+        keys = [k for k in keys if self._in_range(k)]
+        total = self.frame_count or (max(keys) + 1 - self.start if keys else None)
+        if total is None:
+            return super().sample(count)
+        n = max(1, min(count, total))
+        if len(keys) >= min(n, 20):
+            mode = "NONKEY"
+            chosen = [keys[i] for i in np.unique(np.round(
+                np.linspace(0, len(keys) - 1, min(n, len(keys)))).astype(np.int64))]
+        else:
+            mode = "NONREF"
+            chosen = (np.round(np.linspace(0, total - 1, n)).astype(np.int64)
+                      + self.start).tolist()
+        out = []
+        container = av.open(os.fspath(self.path))
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            stream.codec_context.skip_frame = mode
+            target = 0
+            for frame in container.decode(stream):
+                if frame.pts is None:
+                    continue
+                index = self._index_of(stream, frame.pts)
+                if not self._in_range(index) or index < chosen[target]:
+                    continue
+                out.append((index, frame.to_ndarray(format="rgb24")))
+                while target < len(chosen) and chosen[target] <= index:
+                    target += 1
+                if target >= len(chosen):
+                    break
+        except av.error.FFmpegError:
+            pass
+        finally:
+            container.close()
+        return out or super().sample(count)
+
+    def _frames(self, select, threads="AUTO"):
+        import av
+
+        container = av.open(os.fspath(self.path))
+        try:
+            stream = container.streams.video[0]
+            stream.thread_type = threads
+            index = -1
+            try:
+                for frame in container.decode(stream):
+                    index += 1
+                    if index < self.start:
+                        continue
+                    if self.end is not None and index >= self.end:
+                        break
+                    if select is not None and not select(index):
+                        continue
+                    rgb = frame.to_ndarray(format="rgb24")
+                    if (rgb.shape[1], rgb.shape[0]) != self.size:
+                        # Mid-stream size change: scale to the first size.
+                        rgb = frame.reformat(width=self.size[0], height=self.size[1],
+                                             format="rgb24").to_ndarray()
+                    yield index, rgb
+            except av.error.FFmpegError as exc:
+                if index < max(self.start, 0):
+                    raise VspriteError(f"{self.path}: cannot decode video "
+                                       f"({_ffmpeg_reason(exc)})") from None
+                # A damaged tail: keep what decoded, like most players.
+                return
+        finally:
+            container.close()
+
+
+class _GifFootage(Footage):
+    kind = "gif"
+
+    def __init__(self, path, start, end, fps):
+        from PIL import Image, UnidentifiedImageError
+
+        try:
+            with Image.open(path) as im:
+                n = getattr(im, "n_frames", 1)
+                durations = []
+                for i in range(min(n, 50)):
+                    im.seek(i)
+                    durations.append(im.info.get("duration", 0) or 0)
+                size = im.size
+        except (UnidentifiedImageError, OSError, EOFError) as exc:
+            raise VspriteError(f"{path}: not a readable GIF ({exc})") from None
+        ms = float(np.median([d for d in durations if d > 0])) if any(durations) else 0.0
+        gif_fps = 1000.0 / ms if ms > 0 else DEFAULT_FPS
+        super().__init__(Path(path), fps or gif_fps, size, n, start, end)
+
+    def _frames(self, select, threads=None):
+        from PIL import Image
+
+        with Image.open(self.path) as im:
+            stop = self._total if self.end is None else min(self.end, self._total)
+            for index in range(self.start, stop):
+                im.seek(index)  # Pillow composites GIF frames (disposal) as it seeks
+                if select is not None and not select(index):
+                    continue
+                yield index, np.asarray(im.convert("RGB"))
+
+
+def _natural_key(name: str):
+    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", name)]
+
+
+class _FolderFootage(Footage):
+    kind = "images"
+
+    def __init__(self, path, start, end, fps):
+        from PIL import Image, UnidentifiedImageError
+
+        files = sorted((p for p in Path(path).iterdir()
+                        if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES),
+                       key=lambda p: _natural_key(p.name))
+        if not files:
+            raise VspriteError(f"{path}: folder holds no images "
+                               f"({', '.join(sorted(IMAGE_SUFFIXES))})")
+        self._files = files
+        try:
+            with Image.open(files[0]) as im:
+                size = im.size
+        except (UnidentifiedImageError, OSError) as exc:
+            raise VspriteError(f"{files[0]}: not a readable image ({exc})") from None
+        super().__init__(Path(path), fps or DEFAULT_FPS, size, len(files), start, end)
+
+    def _frames(self, select, threads=None):
+        from PIL import Image, UnidentifiedImageError
+
+        stop = len(self._files) if self.end is None else min(self.end, len(self._files))
+        for index in range(self.start, stop):
+            if select is not None and not select(index):
+                continue
+            f = self._files[index]
+            try:
+                with Image.open(f) as im:
+                    rgb = np.asarray(im.convert("RGB"))
+            except (UnidentifiedImageError, OSError) as exc:
+                raise VspriteError(f"{f}: not a readable image ({exc})") from None
+            self._check_frame(index, rgb, name=f.name)
+            yield index, rgb
+
+
+def _ffmpeg_reason(exc) -> str:
+    text = getattr(exc, "strerror", None) or str(exc)
+    return " ".join(str(text).split()) or type(exc).__name__
+
+
+def open_footage(path, start: int | None = None, end: int | None = None,
+                 fps: float | None = None) -> Footage:
+    """Open a video, an animated GIF or a folder of numbered images.
+
+    Parameters
+    ----------
+    path : path-like
+        A video file (any container and codec FFmpeg reads), a ``.gif``, or a
+        folder of images (sorted by the numbers in their names).
+    start, end : int, optional
+        Frame range ``[start, end)``; frame numbers count from 0.
+    fps : float, optional
+        Override the frame rate (image folders default to 30).
+
+    Returns
+    -------
+    Footage
+
+    Raises
+    ------
+    VspriteError
+        One line naming the file: missing, not a video, no frames (in the range),
+        a bad range.
+    """
+    path = Path(os.fspath(path))
+    if start is not None and start < 0:
+        raise VspriteError(f"--start {start}: must be >= 0")
+    if end is not None and end < 0:
+        raise VspriteError(f"--end {end}: must be >= 0")
+    start = start or 0
+    if end is not None and end <= start:
+        raise VspriteError(f"--start {start} --end {end}: empty frame range")
+    if fps is not None and not (fps > 0):
+        raise VspriteError(f"--fps {fps}: must be positive")
+    if not path.exists():
+        raise VspriteError(f"{path}: no such file or folder")
+    if path.is_dir():
+        footage = _FolderFootage(path, start, end, fps)
+    elif path.suffix.lower() == ".gif":
+        footage = _GifFootage(path, start, end, fps)
+    elif path.suffix.lower() in IMAGE_SUFFIXES:
+        raise VspriteError(f"{path}: a single image is not footage; give a video, a GIF "
+                           f"or a folder of numbered images")
+    else:
+        if not os.access(path, os.R_OK):
+            raise VspriteError(f"{path}: cannot read (permission denied)")
+        if path.stat().st_size == 0:
+            raise VspriteError(f"{path}: not a video file (empty file)")
+        footage = _VideoFootage(path, start, end, fps)
+    # Peek at the first frame of the range: catches streams with zero frames and
+    # ranges past the end before any long work starts.
+    first = next(iter(footage.frames()), None)
+    if first is None:
+        if footage.start > 0 and (footage._total is None or footage._total > 0):
+            raise VspriteError(f"{path}: no frames in the range --start {footage.start}"
+                               + (f" (the clip has {footage._total} frames)"
+                                  if footage._total else ""))
+        raise VspriteError(f"{path}: video has no frames")
+    return footage
+
+
+class _Stop:
+    pass
+
+
+def _prefetched(iterator, depth: int):
+    """Run ``iterator`` in a daemon thread, ``depth`` items ahead.
+
+    Decoding releases the GIL inside FFmpeg, so it overlaps the caller's work on a
+    second core. Exceptions re-raise in the caller; leaving early (break, Ctrl-C)
+    stops the thread.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = _Stop()
+
+    def work():
+        try:
+            for item in iterator:
+                while not stop.is_set():
+                    try:
+                        q.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put(done)
+        except BaseException as exc:  # handed to the consumer
+            q.put(exc)
+        finally:
+            close = getattr(iterator, "close", None)
+            if close is not None and stop.is_set():
+                try:
+                    close()
+                except Exception:
+                    pass
+
+    thread = threading.Thread(target=work, name="footage-decoder", daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = q.get()
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        thread.join(timeout=2.0)

@@ -1,0 +1,64 @@
+"""Real footage: OpenCV's vtest.avi (pedestrians on a square, oblique view)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="module")
+def pedestrians(opencv_sample):
+    from precompute.extract import extract_sprites
+
+    return extract_sprites(opencv_sample("vtest.avi"), objects=8, plane="ground")
+
+
+def _relative_slope(row, size):
+    """Slope of size / mean(size) against image row, per 100 rows."""
+    return 100 * np.polyfit(row, size / size.mean(), 1)[0]
+
+
+def test_pedestrians_are_extracted_as_runs(pedestrians):
+    s = pedestrians
+    lengths = np.bincount(s.run)
+    assert (lengths >= 20).sum() >= 20
+    assert s.meta["frames_with_sprites"] >= 0.75 * s.meta["frames_read"]
+    # People are taller than wide.
+    height = s.bbox[:, 3] - s.bbox[:, 1]
+    width = s.bbox[:, 2] - s.bbox[:, 0]
+    assert np.median(height / width) > 1.5
+
+
+def test_ground_plane_removes_the_height_trend(pedestrians):
+    s = pedestrians
+    row = s.bbox[:, 3].astype(float)
+    raw = (s.bbox[:, 3] - s.bbox[:, 1]).astype(float)
+    corrected = raw * s.scale
+    raw_slope = _relative_slope(row, raw)
+    assert raw_slope > 0.15  # nearer people (lower in the frame) look taller
+    assert abs(_relative_slope(row, corrected)) <= 0.3 * raw_slope
+    assert s.meta["plane"] == "ground"
+    assert s.meta["horizon_row"] < row.min()
+
+
+def test_ground_velocity_points_along_the_floor(pedestrians):
+    s = pedestrians
+    # A person walking down the frame comes towards the camera: forward speed < 0.
+    for r in np.unique(s.run):
+        sel = np.flatnonzero(s.run == r)
+        if sel.size < 30:
+            continue
+        dv = s.centroid[sel[-1], 1] - s.centroid[sel[0], 1]
+        if abs(dv) > 15:
+            assert np.sign(np.median(s.velocity[sel, 1])) == -np.sign(dv)
+
+
+def test_contact_sheet(pedestrians, tmp_path):
+    from PIL import Image
+
+    from precompute.extract.report import write_sheet
+
+    path = tmp_path / "vtest_sheet.png"
+    write_sheet(pedestrians, path)
+    with Image.open(path) as im:
+        assert im.size[0] == 8 * 128

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import shutil
 import subprocess
 from pathlib import Path
@@ -58,3 +59,59 @@ def opencv_sample():
         return path
 
     return get
+
+
+@pytest.fixture(scope="session")
+def xvfb_display():
+    """Start Xvfb on a free display number (it picks one: -displayfd) and yield ":N"."""
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen(
+        [xvfb, "-displayfd", str(write_fd), "-screen", "0", "640x480x24", "-nolisten", "tcp",
+         "-noreset"],
+        pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    os.close(write_fd)
+    try:
+        ready, _, _ = select.select([read_fd], [], [], 20.0)
+        number = os.read(read_fd, 64).decode().strip() if ready else ""
+        if not number:
+            proc.kill()
+            raise RuntimeError(f"Xvfb did not start: {proc.stderr.read().decode()[-500:]}")
+        yield f":{number}"
+    finally:
+        os.close(read_fd)
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture
+def run_in_display(xvfb_display):
+    """Return ``run(args, **kw)``: run a command with DISPLAY set to the private Xvfb."""
+
+    def run(args, timeout=120, **kwargs):
+        env = dict(os.environ)
+        env.pop("WAYLAND_DISPLAY", None)
+        env["DISPLAY"] = xvfb_display
+        return subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout,
+                              **kwargs)
+
+    return run
+
+
+@pytest.fixture
+def run_without_display():
+    """Return ``run(args, **kw)``: run a command with no display at all."""
+
+    def run(args, timeout=120, **kwargs):
+        env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+        return subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout,
+                              **kwargs)
+
+    return run
+

@@ -45,8 +45,7 @@ class VideoWriter:
         self.frames_written = 0
         self._tmp = tmp
         self._quality = quality
-        self._container = None
-        self._stream = None
+        self._encoder = None
         self._gif_frames: list = []
         self._size = None
 
@@ -71,34 +70,15 @@ class VideoWriter:
         self.frames_written += 1
 
     def _write_video(self, frame):
-        import av
-
-        h, w = frame.shape[:2]
-        # yuv420p needs even sizes; pad by edge replication rather than crop.
-        if h % 2 or w % 2:
-            frame = np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
-        if self._container is None:
-            fmt = {".mkv": "matroska", ".webm": "webm"}.get(self.path.suffix.lower())
-            self._container = av.open(os.fspath(self._tmp), mode="w", format=fmt or None)
-            rate = Fraction(self.fps).limit_denominator(1001)
-            codec = "libvpx-vp9" if self.path.suffix.lower() == ".webm" else "libx264"
-            if self.path.suffix.lower() == ".avi":
-                codec = "mpeg4"
-            self._stream = self._container.add_stream(codec, rate=rate)
-            self._stream.width = frame.shape[1]
-            self._stream.height = frame.shape[0]
-            self._stream.pix_fmt = "yuv420p"
-            if codec == "libx264":
-                self._stream.options = {"crf": str(self._quality), "preset": "veryfast"}
-        vf = av.VideoFrame.from_ndarray(frame, format="rgb24")
-        for packet in self._stream.encode(vf):
-            self._container.mux(packet)
+        if self._encoder is None:
+            self._encoder = _EncoderThread(self._tmp, self.path.suffix.lower(), self.fps,
+                                           self._quality)
+        # The caller may reuse its buffer as soon as write() returns.
+        self._encoder.put(frame.copy())
 
     def _finish(self):
-        if self.kind == "video" and self._container is not None:
-            for packet in self._stream.encode():
-                self._container.mux(packet)
-            self._container.close()
+        if self.kind == "video" and self._encoder is not None:
+            self._encoder.finish()
         elif self.kind == "gif" and self._gif_frames:
             first, rest = self._gif_frames[0], self._gif_frames[1:]
             duration = max(20, int(round(1000.0 / self.fps)))
@@ -108,9 +88,83 @@ class VideoWriter:
             raise VspriteError(f"{self.path}: no frames to write")
 
     def _abort(self):
-        if self._container is not None:
+        if self._encoder is not None:
             with contextlib.suppress(Exception):
-                self._container.close()
+                self._encoder.finish(abort=True)
+
+
+class _EncoderThread:
+    """Encodes video frames with PyAV on a thread of its own.
+
+    Two reasons: encoding overlaps with whatever produces the frames (a second
+    core at work), and libx264's output is only reproducible this way. Driven
+    from the main thread between other heavy work, x264 produced slightly
+    different bitstreams from run to run for identical frames; on its own thread
+    it is byte-identical.
+    """
+
+    def __init__(self, tmp: Path, suffix: str, fps: float, quality: int, depth: int = 8):
+        import queue
+        import threading
+
+        self._queue: "queue.Queue" = queue.Queue(maxsize=depth)
+        self._error: BaseException | None = None
+        self._abort = False
+        self._args = (tmp, suffix, fps, quality)
+        self._thread = threading.Thread(target=self._run, name="vsprite-encoder", daemon=True)
+        self._thread.start()
+
+    def put(self, frame: np.ndarray) -> None:
+        if self._error is not None:
+            raise self._error
+        self._queue.put(frame)
+
+    def finish(self, abort: bool = False) -> None:
+        self._abort = abort
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None and not abort:
+            raise self._error
+
+    def _run(self) -> None:
+        import av
+
+        tmp, suffix, fps, quality = self._args
+        container = stream = None
+        try:
+            while True:
+                frame = self._queue.get()
+                if frame is None:
+                    break
+                if self._abort:  # keep draining so the producer's final put returns
+                    continue
+                h, w = frame.shape[:2]
+                # yuv420p needs even sizes; pad by edge replication rather than crop.
+                if h % 2 or w % 2:
+                    frame = np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+                if container is None:
+                    fmt = {".mkv": "matroska", ".webm": "webm"}.get(suffix)
+                    container = av.open(os.fspath(tmp), mode="w", format=fmt)
+                    codec = {".webm": "libvpx-vp9", ".avi": "mpeg4"}.get(suffix, "libx264")
+                    stream = container.add_stream(codec, rate=Fraction(fps).limit_denominator(1001))
+                    stream.width, stream.height = frame.shape[1], frame.shape[0]
+                    stream.pix_fmt = "yuv420p"
+                    if codec == "libx264":
+                        stream.options = {"crf": str(quality), "preset": "veryfast"}
+                vf = av.VideoFrame.from_ndarray(frame, format="rgb24")
+                for packet in stream.encode(vf):
+                    container.mux(packet)
+            if container is not None and not self._abort:
+                for packet in stream.encode():
+                    container.mux(packet)
+        except BaseException as exc:  # handed to the producer thread
+            self._error = exc
+            while self._queue.get() is not None:  # unblock a waiting producer
+                pass
+        finally:
+            if container is not None:
+                with contextlib.suppress(Exception):
+                    container.close()
 
 
 @contextlib.contextmanager

@@ -24,13 +24,13 @@ In a window (:class:`engine.app.Window`), pass ``target=window.framebuffer`` and
 """
 
 from ._atlas import TileAtlas
-from ._camera import Camera, frame_box
+from ._camera import Camera, frame_box, plate_camera
 from ._layers import ImageLayer, Shadows, TextOverlay, premultiply
 from ._renderer import (INSTANCE_DTYPE, Renderer, create_headless_context, load_shader,
                         read_framebuffer)
 
 __all__ = [
-    "Renderer", "Camera", "frame_box", "ImageLayer", "Shadows", "TextOverlay", "TileAtlas",
+    "Renderer", "Camera", "frame_box", "plate_camera", "ImageLayer", "Shadows", "TextOverlay", "TileAtlas",
     "create_headless_context", "read_framebuffer", "premultiply", "load_shader",
     "INSTANCE_DTYPE",
 ]

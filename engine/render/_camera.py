@@ -241,3 +241,41 @@ def frame_box(lo, hi, size=(1280, 720), fov_y: float = 40.0, direction=(0.0, 0.0
     cam.near = max(1e-3, float(depths.min()) * 0.5)
     cam.far = float(depths.max()) * 2.0 + 1.0
     return cam
+
+
+def plate_camera(plate_size, size=(1280, 720), fov_y: float = 40.0, plane_z: float = 0.0,
+                 depth: float | None = None) -> Camera:
+    """A camera that lines a screen-filling background plate up with the world.
+
+    The plate of a bundle is the footage's background: one plate pixel is one world
+    unit at depth 1, centred on the origin. A renderer draws it with ``fit="cover"``;
+    this camera looks straight down -z at the plane ``z = plane_z`` from the distance
+    at which that plane shows exactly the plate pixels ``cover`` leaves visible, so a
+    sprite on that plane sits where it would in the footage, and sprites behind it
+    (``z < plane_z``) look farther away.
+
+    Parameters
+    ----------
+    plate_size : (int, int)
+        Plate ``(width, height)`` in pixels (``bundle.background.shape[1::-1]``).
+    size : (int, int)
+        Viewport size in pixels.
+    fov_y : float
+        Vertical field of view in degrees.
+    plane_z : float
+        The world plane that matches the plate.
+    depth : float, optional
+        How far behind the plane the scene reaches (sets ``far``); default: the
+        plate's height.
+    """
+    pw, ph = float(plate_size[0]), float(plate_size[1])
+    vw, vh = float(size[0]), float(size[1])
+    if min(pw, ph, vw, vh) <= 0:
+        raise ValueError(f"plate {plate_size} and viewport {size} must be positive")
+    cover = max(vw / pw, vh / ph)  # screen px per plate px, as ImageLayer(fit="cover")
+    visible_height = vh / cover
+    distance = (visible_height / 2.0) / math.tan(math.radians(fov_y) / 2.0)
+    depth = ph if depth is None else float(depth)
+    return Camera(position=(0.0, 0.0, plane_z + distance), target=(0.0, 0.0, plane_z),
+                  fov_y=fov_y, near=max(1e-3, 0.05 * distance), far=distance + depth + 1.0,
+                  size=size)

@@ -2,8 +2,6 @@
 
 import json
 import os
-import select
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,35 +10,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 CHECK = Path(__file__).with_name("window_check.py")
-
-
-@pytest.fixture(scope="module")
-def xvfb_display():
-    """Start Xvfb on a free display number (it picks one: -displayfd) and yield ":N"."""
-    xvfb = shutil.which("Xvfb")
-    if xvfb is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
-    read_fd, write_fd = os.pipe()
-    proc = subprocess.Popen(
-        [xvfb, "-displayfd", str(write_fd), "-screen", "0", "640x480x24", "-nolisten", "tcp",
-         "-noreset"],
-        pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    os.close(write_fd)
-    try:
-        ready, _, _ = select.select([read_fd], [], [], 20.0)
-        number = os.read(read_fd, 64).decode().strip() if ready else ""
-        if not number:
-            proc.kill()
-            raise RuntimeError(f"Xvfb did not start: {proc.stderr.read().decode()[-500:]}")
-        yield f":{number}"
-    finally:
-        os.close(read_fd)
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _env(display=None):

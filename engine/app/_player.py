@@ -1,0 +1,289 @@
+"""The demo behind ``vsprite play`` and ``vsprite render``: a tank of sprites, drawn.
+
+A :class:`Player` owns a :class:`~engine.sim.World` with its sprites, the camera
+that looks into the tank and the inputs of the current controller. It runs either
+in a window (:meth:`Player.run_window`: Esc quits, Space pauses, F12 saves a
+screenshot, C cycles controllers) or headless (:meth:`Player.frames`), where the
+mouse and the keyboard are played by a seeded script so a clip shows what the
+interactive demo does.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VspriteError
+from ..render import Camera, Renderer
+from ..sim import FlockSettings, World
+from ._framing import background_for, camera_for
+
+#: Controllers ``vsprite play --control`` offers, in the order C cycles them.
+CONTROLS = ("mouse", "keyboard", "flock")
+_COMPASS = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+# The scripted keyboard of a headless clip: each compass direction, then free play.
+_KEY_SCRIPT = (("right",), ("right", "up"), ("up",), ("left", "up"), ("left",),
+               ("left", "down"), ("down",), ("right", "down"), ())
+
+
+def tank_for(bundle):
+    """The tank ``(lo, hi)`` to swim in: for side-view footage with a background plate,
+    the plate is the tank's front face (one world unit per plate pixel at ``z = 0``)
+    and the tank reaches half the plate's height behind it, so every sprite stays in
+    view of :func:`camera_for` and lines up with the footage; otherwise ``None``
+    (the world's default tank)."""
+    plate = bundle.background
+    if plate is None or bundle.meta.get("plane", "image") != "image":
+        return None
+    h, w = plate.shape[:2]
+    return (-w / 2, -h / 2, -h / 2), (w / 2, h / 2, 0.0)
+
+
+def school_settings(body: float) -> FlockSettings:
+    """Flocking that forms one coherent school of fish ``body`` units long: wider
+    neighbourhoods, closer spacing and stronger alignment than the defaults
+    (order parameter about 0.95 after 3 s for 200 fish of the default bundle)."""
+    return FlockSettings(neighbour_radius=6.0 * body, separation_radius=1.2 * body,
+                         separation=3.0, alignment=1.5, cohesion=1.0,
+                         fear_radius=3.0 * body, hunt_radius=10.0 * body)
+
+
+def school_scale(world: World, count: int, coverage: float = 0.6) -> float:
+    """Size of ``count`` creatures relative to the footage so they fit the tank.
+
+    Full size while their billboards cover at most ``coverage`` of the tank's
+    motion plane; smaller (down to 1/8) for a school of hundreds, which then reads
+    as a school of small fish instead of a packed crowd.
+    """
+    lo, hi = (np.asarray(b, np.float64) for b in world.bounds)
+    extent = hi - lo
+    plane_area = extent[0] * (extent[1] if world.plane == "image" else extent[2])
+    fit = math.sqrt(coverage * plane_area / (count * world.body_size ** 2))
+    return float(min(1.0, max(0.125, fit)))
+
+
+class Player:
+    """A tank of sprites of one bundle, under one controller.
+
+    Parameters
+    ----------
+    bundle : Bundle
+        The sprites.
+    control : {"mouse", "keyboard", "flock"}
+        Who steers: the pointer, the arrow keys / WASD, or Reynolds flocking.
+    count : int, optional
+        Number of sprites; default 1, or 200 for ``"flock"``.
+    size : (int, int)
+        Viewport size in pixels.
+    seed : int
+        Seeds the world and the scripted inputs of headless clips.
+    temperature : float
+        Choice temperature of the world (0 = greedy).
+    shadows : bool
+        Soft shadows on the tank floor.
+    """
+
+    def __init__(self, bundle, control: str = "mouse", count: int | None = None,
+                 size=(1280, 720), seed: int = 0, temperature: float = 0.0,
+                 shadows: bool = False):
+        if control not in CONTROLS:
+            raise VspriteError(f"unknown control {control!r} (choose from {', '.join(CONTROLS)})")
+        count = (200 if control == "flock" else 1) if count is None else int(count)
+        if count < 1:
+            raise VspriteError(f"--count must be at least 1, got {count}")
+        self.bundle = bundle
+        self.size = (int(size[0]), int(size[1]))
+        self.world = World(bundle, bounds=tank_for(bundle), seed=seed, temperature=temperature)
+        scale = school_scale(self.world, count)
+        self.world.add(count, controller=control, scale=scale)
+        self.world.set_flocking(school_settings(self.world.body_size * scale))
+        self.control = control
+        self.shadows = bool(shadows) or self.world.plane == "ground"
+        self._rng = np.random.default_rng([seed, 0xC11])
+        self._pointer = None
+        self.camera = self.make_camera(self.size)
+
+    # -- scene --------------------------------------------------------------------
+    def make_camera(self, size) -> Camera:
+        """The camera for a viewport of ``size`` pixels."""
+        return camera_for(self.world, size)
+
+    def make_renderer(self, ctx, size=None) -> Renderer:
+        """A renderer for this tank on ``ctx`` (plate background, optional shadows)."""
+        shadows = float(self.world.bounds[0][1]) if self.shadows else None
+        return Renderer(ctx, self.bundle, size=size, background=background_for(self.bundle),
+                        shadows=shadows)
+
+    def resize(self, size) -> None:
+        self.size = (int(size[0]), int(size[1]))
+        self.camera = self.make_camera(self.size)
+
+    # -- controllers ----------------------------------------------------------------
+    def set_control(self, control: str) -> None:
+        """Switch every sprite to ``control``."""
+        if control not in CONTROLS:
+            raise VspriteError(f"unknown control {control!r}")
+        self.control = control
+        self.world.set_controller(None, control)
+        if control != "keyboard":
+            self.world.set_keyboard_goal(None)
+
+    def cycle_control(self) -> str:
+        """Switch to the next controller in :data:`CONTROLS`; return its name."""
+        self.set_control(CONTROLS[(CONTROLS.index(self.control) + 1) % len(CONTROLS)])
+        return self.control
+
+    def pointer_to_world(self, px: float, py: float):
+        """The world point under pixel ``(px, py)`` on the first sprite's motion plane."""
+        first = self.world.position[0]
+        if self.world.plane == "image":
+            point = self.camera.unproject_to_plane(px, py, plane_z=float(first[2]))
+        else:  # ground: intersect the floor y = const
+            origin, ray = self.camera.ray(px, py)
+            if abs(ray[1]) < 1e-9:
+                return None
+            t = (float(first[1]) - origin[1]) / ray[1]
+            point = origin + t * ray if t > 0 else np.full(3, np.nan)
+        if not np.isfinite(point).all():
+            return None
+        lo, hi = self.world.bounds
+        return np.clip(point, lo, hi)
+
+    def goal_text(self) -> str:
+        """The current goal, for the readout."""
+        if self.control == "flock":
+            return "flocking"
+        if self.control == "mouse":
+            if self._pointer is None:
+                return "no pointer"
+            u, v = self.world.to_plane(self._pointer)
+            return f"pointer ({u:.0f}, {v:.0f})"
+        goal = self.world.keyboard_goal
+        if goal is None:
+            return "free play"
+        sector = int(round(math.atan2(goal[1], goal[0]) / (math.pi / 4))) % 8
+        return _COMPASS[sector]
+
+    def readout(self, fps: float) -> str:
+        return (f"{fps:4.0f} fps   {self.world.n} sprites   {self.control}: "
+                f"{self.goal_text()}")
+
+    # -- inputs ---------------------------------------------------------------------
+    def apply_window_input(self, pressed_keys, pointer_px) -> None:
+        """Feed the window's keys and pointer to the world."""
+        if self.control == "keyboard":
+            self.world.set_keys(pressed_keys)
+        elif self.control == "mouse":
+            self._pointer = self.pointer_to_world(*pointer_px) if pointer_px else None
+            self.world.set_pointer(self._pointer)
+
+    def apply_scripted_input(self, t: float) -> None:
+        """Headless stand-in for a person at time ``t`` seconds: the pointer jumps
+        to a new spot every 4 s; the keys walk round the compass, 1.5 s each."""
+        if self.control == "mouse":
+            slot = int(t // 4.0)
+            if getattr(self, "_slot", None) != slot:
+                self._slot = slot
+                lo, hi = (np.asarray(b, np.float64) for b in self.world.bounds)
+                spot = self._rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
+                spot[2] = self.world.position[0][2]  # on the fish's own plane
+                if self.world.plane == "ground":
+                    spot[1] = self.world.position[0][1]
+                self._pointer = spot
+            self.world.set_pointer(self._pointer)
+        elif self.control == "keyboard":
+            self.world.set_keys(_KEY_SCRIPT[int(t // 1.5) % len(_KEY_SCRIPT)])
+
+    # -- headless -------------------------------------------------------------------
+    def frames(self, ctx, count: int, fps: float | None = None):
+        """Render ``count`` frames headless at ``fps`` (default: the footage's rate).
+
+        Yields ``(H, W, 3)`` uint8 frames. Mouse and keyboard are scripted (see
+        :meth:`apply_scripted_input`); in mouse mode a ring marks the pointer.
+        """
+        fps = self.bundle.fps if fps is None else float(fps)
+        renderer = self.make_renderer(ctx, size=self.size)
+        try:
+            for i in range(int(count)):
+                t = i / fps
+                self.apply_scripted_input(t)
+                alpha = self.world.advance(0.0 if i == 0 else 1.0 / fps)
+                renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
+                                scale=self.world.scale, text=self.readout(fps))
+                frame = renderer.read_pixels()
+                if self.control == "mouse" and self._pointer is not None:
+                    frame = self._mark(frame, self.camera.project(self._pointer[None])[0])
+                yield frame
+        finally:
+            renderer.release()
+
+    @staticmethod
+    def _mark(frame: np.ndarray, xy, radius: int = 9) -> np.ndarray:
+        """Draw a white ring at pixel ``xy`` (the scripted pointer)."""
+        h, w = frame.shape[:2]
+        if not np.isfinite(xy).all():
+            return frame
+        x0, y0 = int(round(xy[0])), int(round(xy[1]))
+        ys, xs = np.ogrid[max(y0 - radius - 1, 0):min(y0 + radius + 2, h),
+                          max(x0 - radius - 1, 0):min(x0 + radius + 2, w)]
+        ring = np.abs(np.hypot(xs - x0, ys - y0) - radius) < 1.2
+        if ring.size:
+            frame = frame.copy()
+            frame[ys.min():ys.max() + 1, xs.min():xs.max() + 1][ring] = 255
+        return frame
+
+    # -- window ---------------------------------------------------------------------
+    def run_window(self, window, max_frames: int | None = None,
+                   screenshot_dir: str | Path = ".") -> int:
+        """Run interactively in ``window`` until it closes (or ``max_frames``).
+
+        Esc quits, Space pauses, F12 saves ``vsprite-screenshot-NNN.png`` into
+        ``screenshot_dir``, C cycles the controller. Returns the frames drawn.
+        """
+        from PIL import Image
+
+        renderer = self.make_renderer(window.ctx)
+        state = {"paused": False, "shot": False}
+
+        def on_key(key, action, _mods):
+            if action != "press":
+                return
+            if key == "escape":
+                window.request_close()
+            elif key == "space":
+                state["paused"] = not state["paused"]
+            elif key == "f12":
+                state["shot"] = True
+            elif key == "c":
+                self.cycle_control()
+
+        window.on_key(on_key)
+        try:
+            def frame(dt):
+                size = window.framebuffer_size
+                if size != self.size:
+                    self.resize(size)
+                self.apply_window_input(window.pressed_keys, window.pointer)
+                alpha = self.world.advance(0.0 if state["paused"] else dt)
+                text = self.readout(window.fps) + ("   [paused]" if state["paused"] else "")
+                renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
+                                scale=self.world.scale, target=window.framebuffer, size=size,
+                                text=text)
+                if state["shot"]:
+                    state["shot"] = False
+                    path = _next_free(Path(screenshot_dir), "vsprite-screenshot-{:03d}.png")
+                    Image.fromarray(window.read_pixels()).save(path)
+                    print(f"saved {path}")
+
+            return window.run(frame, max_frames=max_frames)
+        finally:
+            renderer.release()
+
+
+def _next_free(folder: Path, pattern: str) -> Path:
+    i = 1
+    while (folder / pattern.format(i)).exists():
+        i += 1
+    return folder / pattern.format(i)

@@ -1,0 +1,77 @@
+"""Options shared by ``vsprite play`` and ``vsprite render``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+
+def window_size(text: str) -> tuple[int, int]:
+    """``"1280x720"`` -> ``(1280, 720)`` (argparse type)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}")
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"size {text} out of range (16..8192 each)")
+    return w, h
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
+    return value
+
+
+def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> None:
+    """The bundle and the demo tank: what to play, who steers, how many."""
+    from ..app._player import CONTROLS  # noqa: PLC0415  (cheap: no GL is touched)
+
+    parser.add_argument("bundle", nargs="?", default=None,
+                        help="a .vsb sprite bundle (default: the fish that ships with vsprite)")
+    parser.add_argument("--control", choices=CONTROLS, default=default_control,
+                        help=f"who steers the creatures (default: {default_control})")
+    parser.add_argument("--count", type=positive_int, default=None,
+                        help="number of creatures (default: 1, or 200 with --control flock)")
+    parser.add_argument("--size", type=window_size, default=(1280, 720), metavar="WxH",
+                        help="picture size in pixels (default: 1280x720)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--temperature", type=float, default=0.0,
+                        help="variety of frame choices: 0 always takes the cheapest "
+                             "transition, ~0.3 adds variety (default: 0)")
+    parser.add_argument("--shadows", action="store_true",
+                        help="soft shadows on the tank floor (always on for floor footage)")
+
+
+def make_player(args):
+    """Load the bundle and build the :class:`~engine.app.Player` the options describe."""
+    from ..app._player import Player
+    from ..bundle import load_bundle
+
+    bundle = load_bundle(args.bundle)
+    return Player(bundle, control=args.control, count=args.count, size=args.size,
+                  seed=args.seed, temperature=args.temperature, shadows=args.shadows)
+
+
+def render_clip(player, output, frames: int, fps: float | None = None,
+                desc: str = "rendering") -> str:
+    """Render ``frames`` headless frames of ``player`` to ``output`` (mp4/gif/folder)."""
+    from tqdm import tqdm
+
+    from ..io import open_video_writer
+    from ..render import create_headless_context
+
+    fps = player.bundle.fps if fps is None else fps
+    ctx = create_headless_context()
+    try:
+        with open_video_writer(output, fps=fps) as writer:
+            for frame in tqdm(player.frames(ctx, frames, fps), total=frames, desc=desc,
+                              unit="frame", disable=None, leave=False):
+                writer.write(frame)
+    finally:
+        ctx.release()
+    return str(output)

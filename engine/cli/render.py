@@ -1,0 +1,45 @@
+"""`vsprite render`: the demo tank rendered headless to mp4, GIF or PNG frames."""
+
+from __future__ import annotations
+
+HELP = "render a bundle headless to mp4, GIF or a folder of PNGs"
+DESCRIPTION = """\
+Render the demo tank headless (no window needed) to a video file. The output
+format follows the name: .mp4 (or .mov .mkv .webm .avi), .gif, or a folder name
+for numbered PNGs. Mouse and keyboard control are played by a seeded script.
+
+example:  vsprite render --control flock --count 200 --frames 300 -o school.mp4
+"""
+
+
+def register(subparsers):
+    import argparse
+
+    from ._options import add_scene_options, positive_int
+
+    p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_scene_options(p, default_control="flock")
+    p.add_argument("-o", "--output", default="vsprite-render.mp4",
+                   help="output .mp4, .gif or folder (default: ./vsprite-render.mp4)")
+    p.add_argument("--frames", type=positive_int, default=300,
+                   help="number of frames (default: 300)")
+    p.add_argument("--fps", type=float, default=None,
+                   help="output frame rate (default: the footage's); the simulation "
+                        "still steps at the footage's rate")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from ..errors import VspriteError
+    from ..io import check_output_path
+    from ..io._video_writer import output_kind
+    from ._options import make_player, render_clip
+
+    if args.fps is not None and not (0 < args.fps <= 240):
+        raise VspriteError(f"--fps must be in (0, 240], got {args.fps}")
+    check_output_path(args.output, directory=output_kind(args.output) == "png")
+    player = make_player(args)
+    path = render_clip(player, args.output, args.frames, fps=args.fps)
+    print(f"wrote {path} ({args.frames} frames, {args.size[0]}x{args.size[1]})")
+    return 0

@@ -1,0 +1,19 @@
+"""The fish bundle that ships in assets/: loadable, small, and steerable everywhere."""
+
+import numpy as np
+
+import engine
+from engine.bundle import default_bundle_path
+
+
+def test_default_bundle_is_small_valid_and_covers_all_directions():
+    path = default_bundle_path()
+    assert path.name == "fish.vsb" and path.stat().st_size < 8 * 2**20  # "a few MB"
+    bundle = engine.load_bundle()
+    assert bundle.n_sprites > 1000 and bundle.background is not None
+    assert len(bundle.directions) == 8
+    stats = bundle.meta["stats"]
+    assert min(stats["coverage"]) > 100  # sprites moving in every compass direction
+    assert max(stats["rollout_heading_error_deg"]) < 20
+    # Every sprite can continue: the shipped graph has no dead end.
+    assert (np.diff(bundle.edge_offsets) > 0).all()

@@ -11,6 +11,9 @@ interactive demo does.
 from __future__ import annotations
 
 import math
+import os
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -209,10 +212,12 @@ class Player:
             for i in range(int(count)):
                 t = i / fps
                 self.apply_scripted_input(t)
-                alpha = self.world.advance(0.0 if i == 0 else 1.0 / fps)
+                alpha = self.world.advance(1.0 / fps)
                 renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
                                 scale=self.world.scale, text=self.readout(fps))
                 frame = renderer.read_pixels()
+                if i == 0:  # one simulation step done, one frame drawn
+                    _report_first_frame()
                 if self.control == "mouse" and self._pointer is not None:
                     frame = self._mark(frame, self.camera.project(self._pointer[None])[0])
                 yield frame
@@ -246,6 +251,7 @@ class Player:
 
         renderer = self.make_renderer(window.ctx)
         state = {"paused": False, "shot": False}
+        first = [True]
 
         def on_key(key, action, _mods):
             if action != "press":
@@ -271,6 +277,10 @@ class Player:
                 renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
                                 scale=self.world.scale, target=window.framebuffer, size=size,
                                 text=text)
+                if first[0] and self.world.steps > 0:  # first frame after a simulation step
+                    first[0] = False
+                    window.ctx.finish()
+                    _report_first_frame()
                 if state["shot"]:
                     state["shot"] = False
                     path = _next_free(Path(screenshot_dir), "vsprite-screenshot-{:03d}.png")
@@ -280,6 +290,13 @@ class Player:
             return window.run(frame, max_frames=max_frames)
         finally:
             renderer.release()
+
+
+def _report_first_frame() -> None:
+    """With ``VSPRITE_TIMING=1``, print when the first frame was drawn (for
+    ``bench/bench_cold_start.py``, which measures start-up)."""
+    if os.environ.get("VSPRITE_TIMING") == "1":
+        print(f"vsprite-timing first-frame {time.time():.6f}", file=sys.stderr, flush=True)
 
 
 def _next_free(folder: Path, pattern: str) -> Path:

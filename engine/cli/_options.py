@@ -32,7 +32,8 @@ def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> 
     from ..app._player import CONTROLS  # noqa: PLC0415  (cheap: no GL is touched)
 
     parser.add_argument("bundle", nargs="?", default=None,
-                        help="a .vsb sprite bundle (default: the fish that ships with vsprite)")
+                        help="a .vsb sprite bundle (default, or 'default': the fish that ships "
+                             "with vsprite)")
     parser.add_argument("--control", choices=CONTROLS, default=default_control,
                         help=f"who steers the creatures (default: {default_control})")
     parser.add_argument("--count", type=positive_int, default=None,
@@ -52,7 +53,7 @@ def make_player(args):
     from ..app._player import Player
     from ..bundle import load_bundle
 
-    bundle = load_bundle(args.bundle)
+    bundle = load_bundle(None if args.bundle in (None, "default") else args.bundle)
     return Player(bundle, control=args.control, count=args.count, size=args.size,
                   seed=args.seed, temperature=args.temperature, shadows=args.shadows)
 

@@ -1,0 +1,101 @@
+"""Benchmark: time from `vsprite render` / `vsprite play` to the first frame.
+
+Each run is a fresh process, as a user starts it: ``vsprite render --frames 1``
+(headless, EGL) and, when Xvfb is installed, ``vsprite play`` in a window on a
+private Xvfb display. "First frame" is the first frame drawn after one
+simulation step, so every kernel of the step has run. The process prints the time of its first frame
+(``VSPRITE_TIMING=1`` makes it print the wall-clock time of its first frame),
+measured from the moment this script launches it, so the figure includes the interpreter, imports, numba, loading the bundle, GL setup and
+the first frame, but not writing the output file.
+
+"Cold" runs point ``NUMBA_CACHE_DIR`` at an empty folder, so every numba kernel
+compiles; "warm" runs reuse a cache filled by a first run. The goal is at most
+3 s warm.
+
+    python bench/bench_cold_start.py [--repeat 3] [--bundle FILE.vsb]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import select
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def _first_frame_seconds(cmd, env, cwd) -> float:
+    launched = time.time()
+    proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=600)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
+    for line in proc.stderr.splitlines():
+        if line.startswith("vsprite-timing first-frame "):
+            return float(line.split()[-1]) - launched
+    raise SystemExit(f"no timing line from {' '.join(cmd)}:\n{proc.stderr[-2000:]}")
+
+
+def _start_xvfb():
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        return None, None
+    read_fd, write_fd = os.pipe()
+    proc = subprocess.Popen([xvfb, "-displayfd", str(write_fd), "-screen", "0", "1280x720x24",
+                             "-nolisten", "tcp"], pass_fds=(write_fd,),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write_fd)
+    ready, _, _ = select.select([read_fd], [], [], 20.0)
+    number = os.read(read_fd, 64).decode().strip() if ready else ""
+    os.close(read_fd)
+    if not number:
+        proc.kill()
+        return None, None
+    return proc, f":{number}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--bundle", default=None, help="bundle to play (default: the fish)")
+    args = parser.parse_args()
+
+    vsprite = [sys.executable, "-m", "precompute"]
+    bundle = [args.bundle] if args.bundle else []
+    xvfb, display = _start_xvfb()
+    commands = {"render": [*vsprite, "render", *bundle, "--frames", "1", "-o", "first_frame"]}
+    if display:
+        # The window's first frames come before the first simulation step (dt = 0):
+        # the timing line marks the first frame drawn after a step.
+        commands["play"] = [*vsprite, "play", *bundle, "--frames", "30"]
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            base = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+            base["VSPRITE_TIMING"] = "1"
+            print(f"{'command':8} {'numba cache':12} {'first frame (s), median of ' + str(args.repeat):>32}")
+            for name, cmd in commands.items():
+                env = dict(base)
+                if name == "play":
+                    env["DISPLAY"] = display
+                cold = []
+                for i in range(args.repeat):
+                    env["NUMBA_CACHE_DIR"] = os.path.join(tmp, f"cold-{name}-{i}")
+                    cold.append(_first_frame_seconds(cmd, env, tmp))
+                env["NUMBA_CACHE_DIR"] = os.path.join(tmp, f"warm-{name}")
+                _first_frame_seconds(cmd, env, tmp)  # fills the cache
+                warm = [_first_frame_seconds(cmd, env, tmp) for _ in range(args.repeat)]
+                for label, values in (("cold", cold), ("warm", warm)):
+                    print(f"{name:8} {label:12} {statistics.median(values):12.2f}   "
+                          f"(runs: {', '.join(f'{v:.2f}' for v in values)})")
+            print("goal: warm <= 3 s")
+    finally:
+        if xvfb is not None:
+            xvfb.terminate()
+
+
+if __name__ == "__main__":
+    main()

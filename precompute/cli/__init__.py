@@ -18,6 +18,7 @@ run `vsprite COMMAND --help` for the options of one command.
 """
 
 #: Modules defining one subcommand each, in the order `vsprite --help` lists them.
+#: The engine's own (play, render) come after make/inspect, before texture/animate.
 PRECOMPUTE_COMMANDS = (
     "precompute.cli.synth",
     "precompute.cli.extract",
@@ -25,19 +26,13 @@ PRECOMPUTE_COMMANDS = (
     "precompute.cli.make",
     "precompute.cli.inspect",
 )
-LATER_COMMANDS = (
+OFFLINE_COMMANDS = (
     "precompute.cli.texture",
     "precompute.cli.animate",
 )
 
 
-def _available(modules):
-    import importlib.util
-
-    return [m for m in modules if importlib.util.find_spec(m) is not None]
-
-
 def main(argv=None) -> int:
-    modules = _available(PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + LATER_COMMANDS)
+    modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
     parser = build_parser("vsprite", DESCRIPTION, modules)
     return dispatch(parser, sys.argv[1:] if argv is None else argv, "vsprite")

@@ -21,6 +21,12 @@ Headless::
 
 In a window (:class:`engine.app.Window`), pass ``target=window.framebuffer`` and
 ``size=window.framebuffer_size`` (and keep ``camera.size`` equal to it).
+
+Opaque scene objects (anything with ``draw(camera, target, size)`` that draws
+depth-tested with depth writes, such as :class:`engine.texture.TextureQuad`) go
+in ``renderer.scene`` or ``render(..., scene=[...])``. The frame is drawn in
+this order: clear, background, scene objects, shadows (hidden behind scene
+objects), sprites (back to front), foreground, text.
 """
 
 from ._atlas import TileAtlas

@@ -130,6 +130,14 @@ class Renderer:
         Layers per texture page (default ``GL_MAX_ARRAY_TEXTURE_LAYERS``).
     mipmaps : bool
         Mipmapped, trilinear sampling of tiles (default).
+
+    Attributes
+    ----------
+    scene : list
+        Opaque scene objects drawn every frame after the background and before
+        the shadows and sprites (see :meth:`render`), e.g. an
+        :class:`engine.texture.TextureQuad`; empty at first. Each has a method
+        ``draw(camera, target, size)`` that depth-tests and writes depth.
     """
 
     def __init__(self, ctx, bundle, size=(1280, 720), background=None, foreground=None,
@@ -151,6 +159,7 @@ class Renderer:
         self.foreground = self._foreground_layer(foreground)
         self.shadows = self._shadow_style(shadows)
         self.overlay = TextOverlay()
+        self.scene = []
 
         self._sprite_prog = ctx.program(vertex_shader=load_shader("billboard.vert"),
                                         fragment_shader=load_shader("billboard.frag"))
@@ -308,8 +317,8 @@ class Renderer:
         self._image_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
     def render(self, camera: Camera, positions, sprite_ids, scale=None, mirror=None,
-               target=None, size=None, text: str | None = None):
-        """Draw one frame.
+               target=None, size=None, text: str | None = None, scene=()):
+        """Draw one frame: clear, background, scene objects, shadows, sprites, foreground.
 
         Parameters
         ----------
@@ -330,6 +339,15 @@ class Renderer:
             Viewport size of ``target`` (default: its size).
         text : str, optional
             A readout drawn at the top-left corner.
+        scene : sequence, optional
+            Opaque scene objects for this frame, drawn after :attr:`scene`'s. Each
+            has a method ``draw(camera, target, size)`` that draws depth-tested
+            with depth writes (e.g. :meth:`engine.texture.TextureQuad.draw`). They
+            are drawn after the background, so that sprites standing in front of
+            them blend their soft rims over them (not over the background) and
+            sprites behind them are hidden; shadows are depth-tested against them.
+            Semi-transparent objects belong after ``render`` instead, drawn into
+            the returned framebuffer.
 
         Returns
         -------
@@ -353,9 +371,22 @@ class Renderer:
         if self.background is not None:
             self._draw_image(self.background, camera, (w, h), aspect)
 
+        objects = [*self.scene, *scene]
+        for obj in objects:
+            obj.draw(camera, fbo, (w, h))
+        if objects:  # the objects set their own state: restore the renderer's
+            fbo.use()
+            ctx.viewport = (0, 0, w, h)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+
         view = _gl_matrix(camera.view_matrix())
         proj = _gl_matrix(camera.projection_matrix(aspect))
         if self.shadows is not None:
+            # Blended over the ground, hidden behind scene objects (depth-tested),
+            # writing no depth (the sprites must not be cut by them).
+            ctx.enable_only(moderngl.BLEND | moderngl.DEPTH_TEST)
+            ctx.depth_func = "<="
+            fbo.depth_mask = False
             s = self.shadows
             prog = self._shadow_prog
             vp = _gl_matrix(camera.projection_matrix(aspect) @ camera.view_matrix())
@@ -372,6 +403,7 @@ class Renderer:
                 if batch.count:
                     batch.shadow_vao.render(moderngl.TRIANGLE_STRIP, vertices=4,
                                             instances=batch.count)
+            fbo.depth_mask = True
 
         # Sprites: depth-tested with depth writes; `<=` so that, at equal depth, the
         # later (sorted nearer) sprite wins.

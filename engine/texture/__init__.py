@@ -25,13 +25,18 @@ Headless, in a few lines::
         quad.draw(camera, fbo)
         pixels = read_framebuffer(fbo)
 
-Next to sprites, draw the quad after the sprite renderer, into its framebuffer::
+Next to sprites, hand the quad to the sprite renderer as a scene object: it is
+drawn after the background and before the sprites, depth-tested, so sprites
+in front of it blend their soft rims over the picture and sprites behind it
+are hidden::
 
-    fbo = renderer.render(camera, positions, sprite_ids)   # clears, draws sprites
-    quad.draw(camera, fbo)                                 # depth-tested against them
+    renderer.scene.append(quad)                            # every frame from now on
+    fbo = renderer.render(camera, positions, sprite_ids)   # or render(..., scene=[quad])
 
-In a window (``engine.app.Window``), draw into ``window.framebuffer`` inside the
-frame callback, after advancing the player by the callback's ``dt``.
+In a window (``engine.app.Window``), pass the window's framebuffer as the
+renderer's ``target`` inside the frame callback, after advancing the player by
+the callback's ``dt``. A semi-transparent quad (``opacity < 1``) is drawn after
+``render`` instead, into the framebuffer it returns (``quad.draw(camera, fbo)``).
 
 :func:`load_texture` validates the file (``engine.bundle.TEXTURE_SCHEMA``;
 ``engine/bundle/FORMAT.md``, kind ``texture``). :func:`compose_sequence` gives

@@ -1,4 +1,4 @@
-"""A video texture on a flat quad in the 3D scene, drawn with depth next to the sprites."""
+"""A video texture on a flat quad in the 3D scene, drawn with depth before the sprites."""
 
 from __future__ import annotations
 
@@ -66,12 +66,16 @@ class TextureQuad:
 
     Notes
     -----
-    :meth:`draw` depth-tests against what the framebuffer holds, so call it
-    after :meth:`engine.render.Renderer.render` (which clears the frame) with
-    the renderer's framebuffer: sprites in front of the quad hide it and sprites
-    behind it are hidden. The semi-transparent rim of a sprite in front of the
-    quad was blended with what lay behind it before the quad was drawn, so it
-    can show a one-pixel halo of the background there.
+    :meth:`draw` depth-tests against what the framebuffer holds and writes
+    depth. Next to sprites, make the quad a scene object of the renderer
+    (``renderer.scene.append(quad)`` or ``renderer.render(..., scene=[quad])``):
+    it is drawn after the background and before the shadows and sprites, so a
+    sprite in front of it hides it, with its semi-transparent rim blended over
+    the picture, and a sprite behind it is hidden. (Drawn after ``render``, the
+    rims of sprites in front would have been blended over the background: a
+    one-pixel halo.) A quad with ``opacity < 1`` must still be drawn after
+    ``render``, into the framebuffer it returns, so that it blends over the
+    sprites behind it.
     """
 
     def __init__(self, ctx, texture, center=(0.0, 0.0, 0.0), width: float | None = None,
@@ -144,7 +148,8 @@ class TextureQuad:
         ----------
         camera : engine.render.Camera
         target : moderngl.Framebuffer, optional
-            E.g. ``renderer.fbo`` after ``renderer.render(...)``, or ``ctx.screen``.
+            E.g. ``ctx.screen``; the renderer passes its target when the quad is
+            one of its scene objects.
         size : (int, int), optional
             Viewport size of ``target`` (default: its size).
         """

@@ -1,8 +1,9 @@
-"""All-pairs distances and transition costs, for sprites and for whole frames.
+"""Distances and transition costs, for sprites and for whole frames.
 
 Shared by ``vsprite build`` (sprites) and ``vsprite texture`` (whole-frame video
-textures). Everything runs as blocked float32 matrix products
-(``|a-b|^2 = |a|^2 + |b|^2 - 2 a.b``), converting uint8 images block by block.
+textures). All pairs run as blocked float32 matrix products
+(``|a-b|^2 = |a|^2 + |b|^2 - 2 a.b``), converting uint8 images block by block;
+chosen pairs are summed directly from the uint8 images.
 
 Features
     :func:`sprite_features` (premultiplied RGBA tiles, per-channel weights, plus
@@ -16,12 +17,26 @@ Sprites: streaming top-k (never holds N x N)
     ``k`` local-minimum successors of every sprite by the windowed cost
     ``C[i -> j] = sum_k w_k D[i+1+k, j+k]`` (two-tap for ``half_width = 1``).
 
+Chosen pairs (no matrix)
+    :func:`pair_distances` ``(features, first, second)`` -> ``D[first[k], second[k]]``
+    (float64, pixel differences summed exactly in integers; the same ``D`` as
+    :func:`distance_matrix`, for sprites or frames; a uint8 frame array stands for
+    its :func:`frame_features`), and :func:`successor_distances` -> ``D[i, i+1]``.
+    Symmetric video-texture playback needs only these.
+
 Frames: full matrices
     :func:`distance_matrix` ``(features)`` -> ``D`` (N x N float32).
     :func:`window_filter` ``(D, half_width, next_in_run)`` -> ``D'[i, j] =
     sum_k w_k D[i+k, j+k]``; :func:`transition_cost_matrix` -> ``C[i, j]`` as above;
     :func:`topk_from_matrix` ``(C, next_in_run, k, local_window)`` -> the same
     :class:`Candidates` selection as the streaming path.
+
+Candidate selection (both paths)
+    Per row the ``k`` cheapest finite ``j != i`` that are local minima of the row
+    within ``+-L`` in ``j``'s run. The original successor costs 0 and so rules out
+    the jumps within ``L`` of it; a node with no original successor (the end of a
+    run, or of a clip) is held to the same rule: no jump to the ``L`` frames
+    before it in its own run (they would be a visible stutter back).
 
 Windows and run breaks
     :func:`binomial_weights` ``(m)`` and :func:`run_bounds` ``(next_in_run)``. A
@@ -58,6 +73,7 @@ _LAZY = {
     "Candidates": "._topk", "transition_topk": "._topk", "topk_from_matrix": "._topk",
     "distance_matrix": "._topk", "block_rows_for": "._topk",
     "DEFAULT_BLOCK_BUDGET": "._topk",
+    "pair_distances": "._pairs", "successor_distances": "._pairs",
     "binomial_weights": "._window", "run_bounds": "._window", "window_filter": "._window",
     "transition_cost_matrix": "._window",
 }

@@ -34,6 +34,10 @@ class TileFeatures:
     Notes
     -----
     ``dim`` is the feature length; :meth:`block` returns ``(rows, norms)``.
+    ``channel_weights`` (float64) and ``pixels`` (per image) are kept, with the
+    uint8 images and the extras, so that distances of chosen pairs
+    (:func:`precompute.costs.pair_distances`) follow the same definition without
+    converting rows. The mean row is computed on the first :meth:`block`.
     """
 
     def __init__(self, images: np.ndarray, channel_weights, extras: np.ndarray | None = None):
@@ -48,6 +52,8 @@ class TileFeatures:
             raise ValueError(f"need {channels} non-negative channel weights")
         self._flat = images.reshape(n, -1)
         pixels = self._flat.shape[1] // channels
+        self.channel_weights = weights
+        self.pixels = pixels
         per_channel = np.sqrt(weights / pixels) / 255.0
         self._scale = np.tile(per_channel, pixels).astype(np.float32)
         if extras is None:
@@ -55,7 +61,7 @@ class TileFeatures:
         self._extras = np.ascontiguousarray(extras, dtype=np.float32)
         if self._extras.ndim != 2 or self._extras.shape[0] != n:
             raise ValueError("extras must have shape (N, E)")
-        self._offset = self._mean_row()
+        self._offset = None  # the mean row, computed on the first block
         self.n = n
         self.dim = self._flat.shape[1] + self._extras.shape[1]
 
@@ -76,6 +82,8 @@ class TileFeatures:
 
     def block(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
         """Feature rows ``start:stop`` as float32 ``(rows, dim)`` and their squared norms."""
+        if self._offset is None:
+            self._offset = self._mean_row()
         rows = stop - start
         out = np.empty((rows, self.dim), dtype=np.float32)
         norms = np.empty(rows, dtype=np.float32)

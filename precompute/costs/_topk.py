@@ -99,7 +99,12 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
     - a local minimum of row ``i`` among ``j' = j - L .. j + L`` in ``j``'s run
       (ties go to the smaller index), so that one good match does not fill the
       list with its neighbours. The original successor ``i+1`` costs 0, so it
-      always survives and suppresses the small skips and back-steps around it.
+      always survives and suppresses the small skips and back-steps around it;
+    - for a sprite with no original successor (the last of its run), not one of
+      the ``L`` sprites before it in its run (``i - L < j < i``): the rule the
+      zero-cost successor imposes on every other sprite, which would otherwise
+      make such a sprite's best jumps a stutter back by two or three frames.
+      They still count in the local-minimum test of the other candidates.
 
     Parameters
     ----------
@@ -176,7 +181,7 @@ def topk_from_matrix(cost: np.ndarray, next_in_run: np.ndarray, k: int = 20,
         ``C[i, j]`` = cost of ``i -> j``; ``inf`` = impossible. The diagonal is
         ignored.
     next_in_run : ndarray of bool, shape (N,)
-        Run structure, for the local-minimum windows.
+        Run structure, for the local-minimum windows and the run ends' rule.
     k, local_window : int
         As in :func:`transition_topk`.
     """
@@ -239,9 +244,12 @@ def _gram_to_distance(gram, norm_r, norm_c, r0, c0):
 def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c):
     """Offer candidates ``j in tgt_lo:tgt_hi`` of row ``i`` (costs ``buf[j - a]``)."""
     k = best_t.shape[1]
+    # A run end has no zero-cost successor to rule out the jumps just behind it:
+    # exclude them directly (``back_lo:i``; empty for every other node).
+    back_lo = max(i + 1 - local, start[i]) if end[i] == i + 1 else i
     for j in range(tgt_lo, tgt_hi):
         c = buf[j - a]
-        if j == i or not np.isfinite(c):
+        if j == i or not np.isfinite(c) or back_lo <= j < i:
             continue
         worst_c = best_c[i, k - 1]
         worst_t = best_t[i, k - 1]

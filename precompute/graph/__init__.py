@@ -9,6 +9,12 @@ Graph
     local-minimum half of the pruning is in :func:`precompute.costs.transition_topk`);
     :func:`largest_scc`; :func:`subgraph`.
 
+Dead ends, for graphs that keep every node (whole-frame video textures)
+    :func:`reaching` (the nodes with a path into a set); :func:`close_to_component`
+    (no edge leaves the component, every node reaches it, through added
+    candidate jumps where needed); :func:`fill_dead_ends` (a node without
+    out-edges gets its cheapest candidate).
+
 Values (``F[e] = cost[e] + node_cost[j] + alpha V[j]``, ``V[i] = min_e F[e]``)
     :func:`value_iteration` (policy iteration with a Gauss-Seidel fallback; the
     Bellman residual comes back in :class:`ValueResult`), :func:`bellman_backup`,
@@ -32,6 +38,8 @@ _LAZY = {
     "velocity_coverage": "._build",
     "EdgeList": "._edges", "edges_from_arrays": "._edges", "largest_scc": "._edges",
     "prune_candidates": "._edges", "subgraph": "._edges",
+    "close_to_component": "._dead_ends", "fill_dead_ends": "._dead_ends",
+    "reaching": "._dead_ends",
     "greedy_rollouts": "._rollout", "heading_error": "._rollout",
     "padded_successors": "._rollout",
     "ValueResult": "._values", "bellman_backup": "._values", "bellman_residual": "._values",

@@ -6,12 +6,13 @@
 >>> texture.save("tree.vtx")                 # or play it: engine.texture.TexturePlayer
 
 Analysis (:func:`analyse`, :class:`TextureAnalysis`) reuses the sprite pipeline's
-distance, window, candidate, pruning, component and value-iteration code
-(:mod:`precompute.costs`, :mod:`precompute.graph`). On top of it this package adds
-the video loop search (:func:`primitive_loops`, :func:`compound_loop_table`,
-:func:`schedule_jumps`, :func:`find_loop`), the symmetry analysis
-(:func:`analyse_symmetry`) and distances of chosen frame pairs
-(:func:`pair_distances`). Playback itself is the engine's
+distance (all pairs, and chosen pairs: :func:`precompute.costs.pair_distances`,
+re-exported here with :func:`successor_distances`), window, candidate, pruning,
+component, dead-end and value-iteration code (:mod:`precompute.costs`,
+:mod:`precompute.graph`). On top of it this package adds the video loop search
+(:func:`primitive_loops`, :func:`compound_loop_table`, :func:`schedule_jumps`,
+:func:`find_loop`) and the symmetry analysis (:func:`analyse_symmetry`,
+:func:`mirrored_distances`). Playback itself is the engine's
 (:class:`engine.texture.TexturePlayer`), so a rendered file shows exactly what
 a game shows; :func:`output_sequence` and :func:`write_video` render it.
 
@@ -35,14 +36,15 @@ Choices where the method leaves one open:
 """
 
 _LAZY = {
-    "._analysis": ("TextureAnalysis", "analyse", "chain_graph", "check_clip",
-                   "close_to_component", "drop_end_stutters", "end_jump", "fill_dead_ends"),
-    "._distances": ("mirrored_distances", "pair_distances", "successor_distances"),
+    "._analysis": ("TextureAnalysis", "analyse", "chain_graph", "check_clip", "end_jump"),
+    # Shared with the sprite pipeline; re-exported for the texture tools.
+    "precompute.costs": ("pair_distances", "successor_distances"),
     "._loops": ("PrimitiveLoops", "VideoLoop", "compound_loop_table", "find_loop",
                 "loop_members", "loop_sequence", "primitive_loops", "schedule_jumps"),
     "._options": ("MODES", "TextureOptions"),
-    "._symmetry": ("Symmetry", "analyse_symmetry", "reversal_probabilities",
-                   "symmetry_points", "symmetry_values", "symmetry_weights"),
+    "._symmetry": ("Symmetry", "analyse_symmetry", "mirrored_distances",
+                   "reversal_probabilities", "symmetry_points", "symmetry_values",
+                   "symmetry_weights"),
     "._synthesis": ("build_texture", "output_sequence", "play", "write_video"),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}

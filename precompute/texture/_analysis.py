@@ -16,11 +16,11 @@ Stages, all shared with the sprite pipeline where the method is the same:
    the largest strongly connected component
    (:func:`precompute.graph.largest_scc`) is made closed: edges that leave it are
    dropped, and frames that could no longer reach it get, cheapest first, one
-   more jump each until all do (:func:`close_to_component`). All frames stay in
-   the texture (symmetric playback needs the original order); playback starts
-   inside the component and never leaves it.
+   more jump each until all do (:func:`precompute.graph.close_to_component`).
+   All frames stay in the texture (symmetric playback needs the original order);
+   playback starts inside the component and never leaves it.
    Without the restriction, a frame left with no transition keeps its cheapest
-   candidate (:func:`fill_dead_ends`).
+   candidate (:func:`precompute.graph.fill_dead_ends`).
 6. Future cost by value iteration, ``F = C^p + alpha min_k F[j->k]``
    (:func:`precompute.graph.value_iteration`).
 7. Per mode: the video loop (:mod:`._loops`) from the candidates' backward
@@ -37,11 +37,11 @@ import numpy as np
 
 from engine.errors import VspriteError
 from precompute.costs import (Candidates, binomial_weights, distance_matrix, frame_features,
-                              topk_from_matrix, transition_cost_matrix)
-from precompute.graph import (EdgeList, edges_from_arrays, largest_scc, prune_candidates,
-                              value_iteration)
+                              pair_distances, successor_distances, topk_from_matrix,
+                              transition_cost_matrix)
+from precompute.graph import (EdgeList, close_to_component, edges_from_arrays, fill_dead_ends,
+                              largest_scc, prune_candidates, value_iteration)
 
-from ._distances import pair_distances, successor_distances
 from ._loops import VideoLoop, find_loop, primitive_loops
 from ._options import MODES, TextureOptions
 from ._symmetry import Symmetry, analyse_symmetry
@@ -156,110 +156,6 @@ def check_clip(frames: np.ndarray, options: TextureOptions, name: str = "clip",
                            f"use --mode symmetric")
 
 
-def _reaching(n, src, tgt, closed) -> np.ndarray:
-    """Frames from which some path leads into ``closed`` (``closed`` included)."""
-    from scipy.sparse import csr_array
-    from scipy.sparse.csgraph import breadth_first_order
-
-    # Search the reversed graph from a virtual node n linked to every closed frame.
-    comp = np.flatnonzero(closed)
-    rows = np.r_[tgt, np.full(comp.shape[0], n)]
-    cols = np.r_[src, comp]
-    reverse = csr_array((np.ones(rows.shape[0], dtype=np.int8), (rows, cols)),
-                        shape=(n + 1, n + 1))
-    reached = np.zeros(n + 1, dtype=bool)
-    reached[breadth_first_order(reverse, n, directed=True, return_predecessors=False)] = True
-    return reached[:n]
-
-
-def close_to_component(edges: EdgeList, candidates: Candidates, cost: np.ndarray,
-                       local_window: int = 5, name: str = "clip"
-                       ) -> tuple[EdgeList, np.ndarray]:
-    """Make the largest strongly connected component closed; see the module notes.
-
-    Edges leaving the component are dropped. Frames that then reach no component
-    frame (the clip's end after the last good jump, a sink of their own) get one
-    more jump each, cheapest first, until every frame reaches the component: a
-    candidate of theirs (a local minimum, as every jump) into a frame that
-    reaches it, else the cheapest such frame outside ``+-local_window`` of the
-    original successor.
-
-    Returns
-    -------
-    EdgeList
-        Every frame has an out-edge and reaches the component; no edge leaves it.
-    ndarray of bool
-        The component.
-    """
-    n = edges.n_nodes
-    closed = largest_scc(edges)
-    if closed.sum() < 2:
-        raise VspriteError(f"{name}: the transition graph has no cycle, so playback would "
-                           f"reach a dead end (try a smaller --keep-ratio, a larger --sigma or "
-                           f"a longer clip)")
-    src = edges.source().astype(np.int64)
-    tgt = edges.target.astype(np.int64)
-    keep = ~(closed[src] & ~closed[tgt])
-    src, tgt, cst = src[keep], tgt[keep], edges.cost[keep]
-    reach = _reaching(n, src, tgt, closed)
-    frames = np.arange(n)
-    while not reach.all():
-        trapped = np.flatnonzero(~reach)
-        ct = candidates.target[trapped].astype(np.int64)
-        cc = np.where((ct >= 0) & reach[np.maximum(ct, 0)], candidates.cost[trapped], np.inf)
-        k = np.unravel_index(np.argmin(cc), cc.shape)
-        if np.isfinite(cc[k]):
-            i, j, c = trapped[k[0]], ct[k], cc[k]
-        else:
-            near = np.abs(frames[None, :] - (trapped[:, None] + 1)) <= local_window
-            row = np.where(reach[None, :] & ~near, cost[trapped], np.inf)
-            row[np.arange(trapped.size), trapped] = np.inf
-            k = np.unravel_index(np.argmin(row), row.shape)
-            if not np.isfinite(row[k]):
-                raise VspriteError(f"{name}: frame {int(trapped[0])} has no usable transition")
-            i, j, c = trapped[k[0]], k[1], row[k]
-        src, tgt, cst = np.r_[src, i], np.r_[tgt, j], np.r_[cst, c]
-        reach = _reaching(n, src, tgt, closed)
-    return edges_from_arrays(src, tgt, cst, n), closed
-
-
-def drop_end_stutters(candidates: Candidates, local_window: int) -> Candidates:
-    """Remove the last frame's candidates within ``local_window`` of its missing successor.
-
-    Every other frame's original successor (cost 0) suppresses the jumps near it
-    through the local-minimum test; the last frame has none, so its best
-    candidates would be jumps back by two or three frames: a stutter at the end
-    of the clip. It is held to the same neighbourhood rule as the others.
-    """
-    n = candidates.n
-    target = candidates.target.copy()
-    cost = candidates.cost.copy()
-    near = target[n - 1] >= n - local_window
-    target[n - 1, near] = -1
-    cost[n - 1, near] = np.inf
-    order = np.argsort(cost[n - 1], kind="stable")
-    target[n - 1], cost[n - 1] = target[n - 1, order], cost[n - 1, order]
-    return Candidates(target, cost)
-
-
-def fill_dead_ends(edges: EdgeList, candidates: Candidates, name: str = "clip") -> EdgeList:
-    """Give every frame without a kept transition (the clip's end) its cheapest candidate.
-
-    Without the component restriction this keeps the end of the clip playable; the
-    jump is as costly as it is, and future cost steers playback away from it.
-    """
-    dead = np.flatnonzero(np.diff(edges.offsets) == 0)
-    if dead.size == 0:
-        return edges
-    best_t = candidates.target[dead, 0].astype(np.int64)
-    best_c = candidates.cost[dead, 0]
-    ok = (best_t >= 0) & np.isfinite(best_c)
-    if not ok.all():
-        raise VspriteError(f"{name}: frame {int(dead[~ok][0])} has no possible transition")
-    return edges_from_arrays(np.r_[edges.source(), dead], np.r_[edges.target, best_t],
-                             np.r_[edges.cost, best_c], edges.n_nodes)
-
-
 def end_jump(frames: np.ndarray, window: int, local_window: int) -> tuple[int, float]:
     """The cheapest jump from the last frame, by the windowed cost, without all pairs.
 
@@ -328,7 +224,8 @@ def analyse(frames: np.ndarray, fps: float, mode: str = "random",
     n = frames.shape[0]
     timings = {}
     clock = time.perf_counter()
-    successor = successor_distances(frames)
+    features = frame_features(frames)
+    successor = successor_distances(features)
     next_in_run = np.ones(n, dtype=bool)
     next_in_run[-1] = False
 
@@ -343,26 +240,31 @@ def analyse(frames: np.ndarray, fps: float, mode: str = "random",
         return TextureAnalysis(frames, float(fps), mode, options, graph, value, sigma, unit, 0,
                                successor, symmetry=symmetry, timings=timings)
 
-    features = frame_features(frames)
     distance = distance_matrix(features, progress=progress)
     timings["distances"] = time.perf_counter() - clock
     clock = time.perf_counter()
     cost = transition_cost_matrix(distance, options.window, next_in_run)
     if options.power != 1.0:
         np.power(cost, np.float32(options.power), out=cost)
+    # The last frame is held to the local-window rule like every other (no
+    # stutter back by a few frames), by the candidate selection itself.
     candidates = topk_from_matrix(cost, next_in_run, k=options.top_k,
                                   local_window=options.local_window)
-    candidates = drop_end_stutters(candidates, options.local_window)
     unit = candidates.mean_nonzero_cost() or float(np.mean(successor)) or 1.0
     sigma = options.sigma * unit
     edges = prune_candidates(candidates.target, candidates.cost, next_in_run, sigma,
                              options.keep_ratio)
     closed = None
     if options.restrict_scc:
-        edges, closed = close_to_component(edges, candidates, cost, options.local_window,
-                                           name)
+        closed = largest_scc(edges)
+        if closed.sum() < 2:
+            raise VspriteError(f"{name}: the transition graph has no cycle, so playback would "
+                               f"reach a dead end (try a smaller --keep-ratio, a larger "
+                               f"--sigma or a longer clip)")
+        edges = close_to_component(edges, closed, candidates.target, candidates.cost, cost,
+                                   options.local_window, next_in_run, name, "frame")
     else:
-        edges = fill_dead_ends(edges, candidates, name)
+        edges = fill_dead_ends(edges, candidates.target, candidates.cost, name, "frame")
     if options.future_cost:
         value = value_iteration(edges, options.alpha, tol=1e-9 * max(unit, 1e-12)).value
     else:

@@ -30,9 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from precompute.costs import binomial_weights
-
-from ._distances import mirrored_distances
+from precompute.costs import binomial_weights, pair_distances
 
 
 @dataclass
@@ -56,6 +54,34 @@ class Symmetry:
     value: np.ndarray
     points: np.ndarray
     reversal: np.ndarray
+
+
+def mirrored_distances(frames: np.ndarray, radius: int, distance: np.ndarray | None = None,
+                       half: bool = False) -> np.ndarray:
+    """Distances of the frames mirrored around each frame (or each gap between two).
+
+    ``half=False``: ``M[r-1, i] = D[i-r, i+r]``, the pairs around frame ``i``.
+    ``half=True``: ``M[r-1, i] = D[i+1-r, i+r]``, the pairs around the point
+    ``i + 1/2`` between frames ``i`` and ``i+1``. ``r = 1 .. radius``; NaN where a
+    frame is missing. Uses the full matrix ``distance`` when given, else computes
+    only these pairs (:func:`precompute.costs.pair_distances`).
+    """
+    n = frames.shape[0] if distance is None else distance.shape[0]
+    out = np.full((radius, n), np.nan)
+    shift = 1 if half else 0
+    rows, cols = [], []
+    for r in range(1, radius + 1):
+        i = np.arange(r - shift, n - r)
+        rows.append(np.full(i.shape[0], r - 1))
+        cols.append(i)
+    rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    a, b = cols + shift - (rows + 1), cols + rows + 1
+    if distance is not None:
+        out[rows, cols] = distance[a, b]
+    elif a.size:
+        out[rows, cols] = pair_distances(frames, a, b)
+    return out
 
 
 def symmetry_weights(radius: int) -> np.ndarray:

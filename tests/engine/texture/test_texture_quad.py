@@ -81,11 +81,13 @@ def test_quad_follows_the_player_frame_by_frame(gl):
     assert seen == [70, 80, 90, 30, 40, 70, 80]  # red = 10 * frame number
 
 
-def sprite_bundle(colour=(255, 0, 255, 255), t=32):
-    tile = np.zeros((1, t, t, 4), np.uint8)
-    tile[0, 4:28, 4:28] = colour
+def sprite_bundle(colour=(255, 0, 255, 255), t=32, tile=None, bounds=(4, 4, 28, 28)):
+    """One sprite: an opaque square of ``colour`` (or the given premultiplied ``tile``)."""
+    if tile is None:
+        tile = np.zeros((1, t, t, 4), np.uint8)
+        tile[0, 4:28, 4:28] = colour
     arrays = {
-        "tiles": tile, "tile_bounds": np.array([[4, 4, 28, 28]], np.uint16),
+        "tiles": tile, "tile_bounds": np.array([bounds], np.uint16),
         "velocity": np.zeros((1, 2), np.float32), "depth": np.ones(1, np.float32),
         "scale": np.ones(1, np.float32), "run": np.zeros(1, np.int32),
         "frame": np.zeros(1, np.int32), "mirrored": np.zeros(1, np.uint8),
@@ -107,8 +109,8 @@ def test_quad_and_sprites_hide_each_other_by_depth(gl):
     quad = TextureQuad(gl, tex, center=(0, 0, 0), width=120)
     cam = Camera(position=(0, 0, 250), size=(W, H))
     front, behind = (-30, 20, 40), (30, -20, -40)  # over the red and the white quadrant
-    fbo = renderer.render(cam, np.array([front, behind], np.float32), np.array([0, 0]))
-    quad.draw(cam, fbo)
+    renderer.render(cam, np.array([front, behind], np.float32), np.array([0, 0]),
+                    scene=[quad])
     img = renderer.read_pixels()
     magenta = (255, 0, 255)
     px, py = cam.project(front)
@@ -118,13 +120,58 @@ def test_quad_and_sprites_hide_each_other_by_depth(gl):
     # Away from the sprites the quad shows its picture.
     px, py = cam.project((-45, -35, 0))
     np.testing.assert_array_equal(img[int(py), int(px)], COLOURS["bottom-left"])
-    # With the quad moved back, the second sprite comes out in front of it.
+    # With the quad moved back, the second sprite comes out in front of it; the
+    # renderer's own scene list works as the per-frame argument does.
     quad.center = np.array([0.0, 0.0, -80.0])
-    fbo = renderer.render(cam, np.array([front, behind], np.float32), np.array([0, 0]))
-    quad.draw(cam, fbo)
+    renderer.scene.append(quad)
+    renderer.render(cam, np.array([front, behind], np.float32), np.array([0, 0]))
     img = renderer.read_pixels()
     px, py = cam.project(behind)
     np.testing.assert_array_equal(img[int(py), int(px)], magenta)
+    quad.release()
+    renderer.release()
+
+
+def soft_sprite_bundle(t=32):
+    """A red square with a two-texel rim at half alpha (premultiplied), 6..26 of 32."""
+    tile = np.zeros((1, t, t, 4), np.uint8)
+    tile[0, 6:26, 6:26] = (128, 0, 0, 128)
+    tile[0, 8:24, 8:24] = (255, 0, 0, 255)
+    return sprite_bundle(tile=tile, bounds=(6, 6, 26, 26))
+
+
+def test_sprite_rims_blend_over_the_quad_not_the_background(gl):
+    """No halo: a soft sprite in front of the quad blends over the picture; one behind is hidden.
+
+    Blue clear colour, a green picture filling the view, a red sprite with a
+    half-transparent rim. One tile texel spans about 5 screen pixels here, so the
+    middle of the rim samples exactly the rim's texels.
+    """
+    green = np.zeros((2, 48, 64, 3), np.uint8)
+    green[..., 1] = 255
+    quad = TextureQuad(gl, make_texture(2, frames=green), center=(0, 0, 0), width=120)
+    renderer = Renderer(gl, soft_sprite_bundle(), size=(W, H), clear_color=(0, 0, 1))
+    cam = Camera(position=(0, 0, 80), size=(W, H))
+    front, behind = np.array([0.0, 0.0, 20.0]), np.array([-30.0, 15.0, -20.0])
+    positions = np.array([front, behind], np.float32)
+    rim = np.round(cam.project(front + [-9.0, 0.0, 0.0])).astype(int)   # texel column 7
+    core = np.round(cam.project(front)).astype(int)
+    hidden = np.round(cam.project(behind)).astype(int)
+    assert cam.pixels_per_unit(60.0) > 5
+
+    renderer.render(cam, positions, np.array([0, 0]), scene=[quad])
+    img = renderer.read_pixels().astype(int)
+    np.testing.assert_array_equal(img[core[1], core[0]], (255, 0, 0))
+    np.testing.assert_allclose(img[rim[1], rim[0]], (128, 127, 0), atol=3)  # red over green
+    np.testing.assert_array_equal(img[hidden[1], hidden[0]], (0, 255, 0))   # behind: hidden
+    assert img[..., 2].max() <= 2          # the blue background shows nowhere, not even a rim
+
+    # Drawn after render(), as before, the rim had been blended over the background.
+    fbo = renderer.render(cam, positions, np.array([0, 0]))
+    quad.draw(cam, fbo)
+    halo = renderer.read_pixels().astype(int)
+    assert halo[rim[1], rim[0], 2] > 100
+    np.testing.assert_array_equal(halo[hidden[1], hidden[0]], (0, 255, 0))
     quad.release()
     renderer.release()
 

@@ -39,8 +39,11 @@ def _reference_distance(tiles, velocity, area, w: CostWeights):
     return d
 
 
-def _reference_candidates(d, nir, m, k, local):
-    """Windowed costs, local minima and top-k, with plain loops."""
+def _reference_candidates(d, nir, m, k, local, hold_run_ends=True):
+    """Windowed costs, local minima and top-k, with plain loops.
+
+    ``hold_run_ends=False`` drops the run ends' rule (the selection before it).
+    """
     n = d.shape[0]
     start, end = run_bounds(nir)
     w = binomial_weights(m)
@@ -63,6 +66,8 @@ def _reference_candidates(d, nir, m, k, local):
         for j in range(n):
             if j == i or not np.isfinite(row[j]):
                 continue
+            if hold_run_ends and end[i] == i + 1 and i - local < j < i and j >= start[i]:
+                continue  # a run end makes no jump back within L in its own run
             lo, hi = max(j - local, start[j]), min(j + local + 1, end[j])
             if all(row[q] > row[j] or (row[q] == row[j] and q > j)
                    for q in range(lo, hi) if q != j):
@@ -116,6 +121,70 @@ def test_original_transition_costs_zero_and_run_ends_can_jump(small_set):
     ends = np.flatnonzero(~nir)
     assert (got.target[ends, 0] >= 0).all()
     assert (got.cost[ends, 0] > 0).all() and np.isfinite(got.cost[ends, 0]).all()
+
+
+def _near_behind(targets, nodes, start, local):
+    """Per node: does any target lie among the ``local - 1`` nodes before it in its run?"""
+    t = np.asarray(targets)
+    i = np.asarray(nodes)[:, None]
+    return ((t > i - local) & (t < i) & (t >= start[nodes][:, None])).any(axis=1)
+
+
+@pytest.mark.parametrize("dense", [False, True])
+def test_run_ends_make_no_stutter_back(small_set, dense):
+    """A run end is held to its neighbours' rule: no jump to the L sprites before it.
+
+    The others get the rule from their zero-cost original successor; without it
+    a run end's list holds jumps one or two frames back in its own run.
+    """
+    tiles, velocity, area, nir = small_set
+    local, k = 5, 8
+    features = sprite_features(tiles, velocity, area)
+    d = distance_matrix(features, progress=False)
+    if dense:
+        got = topk_from_matrix(transition_cost_matrix(d, 1, nir), nir, k=k, local_window=local)
+    else:
+        got = transition_topk(features, nir, k=k, local_window=local, block_rows=40,
+                              progress=False)
+    start, _ = run_bounds(nir)
+    ends = np.flatnonzero(~nir)
+    # The data has the problem: without the rule some run ends would stutter back.
+    before, _ = _reference_candidates(d.astype(np.float64), nir, 1, k, local,
+                                      hold_run_ends=False)
+    old = [np.array(before[i] + [-1] * (k - len(before[i]))) for i in ends]
+    assert _near_behind(old, ends, start, local).sum() >= 2
+    assert not _near_behind(got.target[ends], ends, start, local).any()
+    assert (got.target[ends] >= 0).all()          # the lists fill up from farther away
+    # The same rule every sprite with a successor keeps through that successor.
+    inner = np.flatnonzero(nir)
+    assert not _near_behind(got.target[inner], inner, start, local).any()
+
+
+def test_a_periodic_clip_end_jumps_to_the_same_phase():
+    """Known truth: the clip's last frame continues whole periods back, never one frame back."""
+    period, n, local, k = 12, 75, 4, 10
+    t = np.arange(n)
+    x = np.arange(24)
+    # A soft bar swinging sinusoidally: frames one period apart are equal (but for noise).
+    centre = 12 + 7 * np.sin(2 * np.pi * t / period)
+    bar = np.exp(-0.5 * ((x[None, :] - centre[:, None]) / 1.5) ** 2)
+    frames = np.repeat((200 * bar)[:, None, :, None], 6, axis=1).repeat(3, axis=3)
+    rng = np.random.default_rng(5)
+    frames = np.clip(frames + rng.normal(0, 1.0, frames.shape), 0, 255).astype(np.uint8)
+    nir = np.ones(n, dtype=bool)
+    nir[-1] = False
+    d = distance_matrix(frame_features(frames), progress=False)
+    # Half-width 2: the last frame's cost compares the two frames before the cut,
+    # so the swing's direction counts, not only its position.
+    got = topk_from_matrix(transition_cost_matrix(d, 2, nir), nir, k=k, local_window=local)
+    last = n - 1
+    targets = got.target[last][got.target[last] >= 0]
+    # Exactly the frames in phase with the missing frame n (j - 2 >= 0 for both taps).
+    assert sorted(targets.tolist()) == list(range((n % period), last, period))
+    # Without the rule the list would also hold the frame just before the last one.
+    before, _ = _reference_candidates(d.astype(np.float64), nir, 2, k, local,
+                                      hold_run_ends=False)
+    assert last - 1 in before[last]
 
 
 def test_streaming_matches_topk_from_dense_matrix(small_set):

@@ -61,3 +61,21 @@ def test_every_mode_runs_and_plays(tree, analyses):
     assert len(analyses["symmetric"].symmetry.points) >= 1
     assert analyses["symmetric"].distance is None          # no all-pairs in symmetric mode
     assert analyses["hybrid"].symmetry is not None and analyses["hybrid"].graph.n_edges > END
+
+
+def test_the_clip_end_makes_no_stutter_back(analyses):
+    """The last frame is held to the local-window rule of every other frame.
+
+    Its cheapest jumps by cost are a few frames back (a visible stutter); the
+    candidate selection leaves them out, as the original successor does for
+    the other frames.
+    """
+    analysis = analyses["random"]
+    last, local = analysis.n_frames - 1, analysis.options.local_window
+    behind = np.arange(last - local + 1, last)
+    targets = analysis.candidates.target[last]
+    targets = targets[targets >= 0]
+    assert len(targets) >= 1
+    assert analysis.cost[last, behind].min() < analysis.candidates.cost[last, 0]
+    assert not np.isin(targets, behind).any()
+    assert not np.isin(analysis.graph.successors(last)[0], behind).any()

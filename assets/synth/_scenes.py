@@ -39,36 +39,14 @@ class Scene:
         return getattr(importlib.import_module(module), func)(args)
 
 
-def _size(text: str) -> tuple[int, int]:
-    import argparse
-
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 480x360, got {text!r}")
-    if w < 64 or h < 64 or w > 4096 or h > 4096:
-        raise argparse.ArgumentTypeError(f"frame size {text} out of range (64..4096 each)")
-    return w, h
-
-
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
 def _fishtank_arguments(p) -> None:
-    p.add_argument("--frames", type=_positive_int, default=1800,
+    from engine.cli._types import footage_size, positive_int
+
+    p.add_argument("--frames", type=positive_int, default=1800,
                    help="number of frames (default 1800: 60 s at 30 fps)")
     p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
-    p.add_argument("--fish", type=_positive_int, default=1, help="number of fish (default 1)")
-    p.add_argument("--size", type=_size, default=(480, 360), metavar="WxH",
+    p.add_argument("--fish", type=positive_int, default=1, help="number of fish (default 1)")
+    p.add_argument("--size", type=footage_size, default=(480, 360), metavar="WxH",
                    help="frame size (default 480x360)")
     p.add_argument("--fps", type=float, default=30.0, help="frame rate (default 30)")
 

@@ -3,23 +3,13 @@ video textures. Cheap to import (the rendering loads when a scene runs)."""
 
 from __future__ import annotations
 
-
-def _size(text: str):
-    from ._scenes import _size as parse
-
-    return parse(text)
-
-
-def _positive(text: str) -> int:
-    from ._scenes import _positive_int
-
-    return _positive_int(text)
+from engine.cli._types import footage_size, positive_int
 
 
 def _common(p, frames: int, size: str, fps: float) -> None:
-    p.add_argument("--frames", type=_positive, default=frames,
+    p.add_argument("--frames", type=positive_int, default=frames,
                    help=f"number of frames (default {frames})")
-    p.add_argument("--size", type=_size, default=tuple(int(v) for v in size.split("x")),
+    p.add_argument("--size", type=footage_size, default=tuple(int(v) for v in size.split("x")),
                    metavar="WxH", help=f"frame size (default {size})")
     p.add_argument("--fps", type=float, default=fps, help=f"frame rate (default {fps:g})")
     p.add_argument("--noise", type=float, default=None,
@@ -29,17 +19,17 @@ def _common(p, frames: int, size: str, fps: float) -> None:
 
 def pendulum_arguments(p) -> None:
     _common(p, 288, "160x120", 24.0)
-    p.add_argument("--period", type=_positive, default=24,
+    p.add_argument("--period", type=positive_int, default=24,
                    help="swing period, frames (default 24)")
-    p.add_argument("--swing", type=_positive, default=216,
+    p.add_argument("--swing", type=positive_int, default=216,
                    help="frames of full swinging before it slows (default 216)")
-    p.add_argument("--decay", type=_positive, default=24,
+    p.add_argument("--decay", type=positive_int, default=24,
                    help="frames over which it comes to rest (default 24)")
 
 
 def periodic_arguments(p) -> None:
     _common(p, 160, "160x120", 24.0)
-    p.add_argument("--period", type=_positive, default=16, help="period, frames (default 16)")
+    p.add_argument("--period", type=positive_int, default=16, help="period, frames (default 16)")
 
 
 def backforth_arguments(p) -> None:

@@ -4,27 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._types import picture_size, positive_int
 
-
-def window_size(text: str) -> tuple[int, int]:
-    """``"1280x720"`` -> ``(1280, 720)`` (argparse type)."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}")
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise argparse.ArgumentTypeError(f"size {text} out of range (16..8192 each)")
-    return w, h
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
-    return value
 
 
 def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> None:
@@ -38,7 +19,7 @@ def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> 
                         help=f"who steers the creatures (default: {default_control})")
     parser.add_argument("--count", type=positive_int, default=None,
                         help="number of creatures (default: 1, or 200 with --control flock)")
-    parser.add_argument("--size", type=window_size, default=(1280, 720), metavar="WxH",
+    parser.add_argument("--size", type=picture_size, default=(1280, 720), metavar="WxH",
                         help="picture size in pixels (default: 1280x720)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     parser.add_argument("--temperature", type=float, default=0.0,

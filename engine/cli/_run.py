@@ -28,3 +28,20 @@ def run_command(func, args, prog: str = "vsprite") -> int:
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `vsprite inspect x --json | head`
         return 0
+    except Exception as exc:
+        # Ctrl-C that lands inside a callback from C (numba loading or compiling a
+        # kernel, say) surfaces as a SystemError chained to the KeyboardInterrupt.
+        if _caused_by_interrupt(exc):
+            print(f"{prog}: interrupted; no output was written", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
+
+
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

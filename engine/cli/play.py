@@ -20,7 +20,8 @@ instead and says where it wrote it.
 def register(subparsers):
     import argparse
 
-    from ._options import add_scene_options, positive_int
+    from ._options import add_scene_options
+    from ._types import positive_int
 
     p = subparsers.add_parser("play", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)

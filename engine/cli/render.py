@@ -15,7 +15,8 @@ example:  vsprite render --control flock --count 200 --frames 300 -o school.mp4
 def register(subparsers):
     import argparse
 
-    from ._options import add_scene_options, positive_int
+    from ._options import add_scene_options
+    from ._types import positive_int
 
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)

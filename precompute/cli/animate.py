@@ -23,6 +23,8 @@ examples:
 
 
 def register(subparsers):
+    from engine.cli._types import picture_size
+
     p = subparsers.add_parser("animate", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bundle", help="sprite bundle (.vsb), or 'default' for the fish that "
@@ -46,7 +48,8 @@ def register(subparsers):
                        help="initial search: beam search or random play")
     group = p.add_argument_group("output (override the scene's [output] table)")
     group.add_argument("--fps", type=float, help="output frame rate")
-    group.add_argument("--size", metavar="WxH", help="output size in pixels, e.g. 1280x720")
+    group.add_argument("--size", type=picture_size, metavar="WxH",
+                       help="output size in pixels, e.g. 1280x720")
     p.set_defaults(func=run)
 
 
@@ -66,18 +69,6 @@ def _overrides(args):
             raise VspriteError(f"{flag} {value} is out of range")
         out[key] = value
     return out
-
-
-def _parse_size(text):
-    from engine.errors import VspriteError
-
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise VspriteError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise VspriteError(f"--size {text!r}: width and height must be in 16..8192")
-    return (w, h)
 
 
 def run(args):
@@ -100,7 +91,7 @@ def run(args):
     scene = load_scene(args.scene)
     if args.fps is not None or args.size is not None:
         scene.output = replace(scene.output, fps=args.fps or scene.output.fps,
-                               size=_parse_size(args.size) if args.size else scene.output.size)
+                               size=args.size or scene.output.size)
     if args.output:
         kind = output_kind(args.output)
         check_output_path(args.output, directory=(kind == "png"))

@@ -20,47 +20,12 @@ touches the border, merges with another, or disappears.
 """
 
 
-def _positive_float(text):
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
-
-
-def _nonnegative_float(text):
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
-
-
-def _positive_int(text):
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
-    return value
-
-
 def add_extract_options(parser) -> None:
     """Add every extraction option, the footage options included.
 
     Not added: the positional input and ``-o`` (each command has its own).
     """
+    from engine.cli._types import nonnegative_float, positive_float, positive_int
     from precompute.footage import add_footage_options
 
     add_footage_options(parser)
@@ -69,14 +34,14 @@ def add_extract_options(parser) -> None:
                    help="median (default: per-pixel median of a subsample), running (running "
                         "median, for slow lighting drift), an image file of the empty scene, "
                         "or a key colour such as '#00ff00'")
-    g.add_argument("--threshold", type=_positive_float, default=None,
+    g.add_argument("--threshold", type=positive_float, default=None,
                    help="colour distance (0..441) above which a pixel is foreground "
                         "(default: automatic, 4x the local noise level)")
-    g.add_argument("--objects", type=_positive_int, default=1, metavar="N",
+    g.add_argument("--objects", type=positive_int, default=1, metavar="N",
                    help="creatures to track at once (default 1)")
-    g.add_argument("--min-area", type=_positive_float, default=None, metavar="PX",
+    g.add_argument("--min-area", type=positive_float, default=None, metavar="PX",
                    help="smallest blob kept, in pixels (default 0.05%% of the frame, >= 30)")
-    g.add_argument("--tile", type=_positive_int, default=64, metavar="PX",
+    g.add_argument("--tile", type=positive_int, default=64, metavar="PX",
                    help="tile size in pixels (default 64)")
     g.add_argument("--plane", choices=("image", "ground"), default="image",
                    help="motion plane: image (side view, default) or ground (a floor seen "
@@ -86,12 +51,12 @@ def add_extract_options(parser) -> None:
                         "both fused (default: area for --plane image, row for ground)")
     g.add_argument("--horizon", type=float, default=None, metavar="ROW",
                    help="horizon row for the row cue (default: fitted from the footage)")
-    g.add_argument("--fov", type=_positive_float, default=60.0, metavar="DEG",
+    g.add_argument("--fov", type=positive_float, default=60.0, metavar="DEG",
                    help="horizontal field of view, for the ground plane's forward axis "
                         "(default 60)")
-    g.add_argument("--feather", type=_nonnegative_float, default=1.0, metavar="PX",
+    g.add_argument("--feather", type=nonnegative_float, default=1.0, metavar="PX",
                    help="softness of the alpha edge, px (default 1)")
-    g.add_argument("--min-run", type=_positive_int, default=4, metavar="N",
+    g.add_argument("--min-run", type=positive_int, default=4, metavar="N",
                    help="drop runs shorter than N frames (default 4)")
     g.add_argument("--mirror", action="store_true",
                    help="add horizontally mirrored sprites (velocity x negated) as extra runs")

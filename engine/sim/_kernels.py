@@ -2,27 +2,44 @@
 
 One simulation step is three passes over the sprites:
 
-1. ``grid_count``, ``grid_offsets``, ``grid_scatter`` (only when some sprite
-   flocks): a uniform grid over the motion plane, built by counting sort. It
-   stores, cell by cell, a snapshot of every sprite's plane position, unit
-   heading, role and flocking phase, so that neighbour queries read memory in
-   order.
+1. The grid (only when some sprite flocks): ``grid_count``, ``grid_offsets``,
+   ``grid_scatter`` sort the sprites into a uniform grid over the motion plane by
+   counting sort; ``grid_gather`` stores, slot by slot, a snapshot of every
+   sprite's plane position, unit heading, role and flocking phase. Without
+   predators, ``strip_bases`` and ``strip_build`` then copy the snapshot into
+   strips: strip ``y`` holds grid rows ``y - ring .. y + ring`` interleaved
+   column by column, so that all flocking candidates of a sprite in row ``y``
+   lie in one contiguous run.
 2. ``flock_range`` (only then): the Reynolds flocking goal of the flocking
    sprites whose turn it is (every sprite every ``P_FLOCK_EVERY`` steps,
-   staggered), from the snapshot alone, in grid order.
+   staggered), from the snapshot alone, in grid order; the common case (no
+   predators) sums over the sprite's strip run in SIMD blocks.
 3. ``step_range`` for every sprite, in id order: its goal direction from its
    controller, plus the steering that keeps it off the walls and obstacles; the
    blend-in bookkeeping; the choice of its next sprite from the direction tables
-   (FORMAT.md, "How the runtime uses the tables"); and the move.
+   (FORMAT.md, "How the runtime uses the tables"; the greedy choice comes
+   decided ahead from ``choice_tables``, built with the world); and the move.
 
 A sprite reads other sprites only through the grid's snapshot and writes only its
 own state, so the result does not depend on the thread count or the loop order:
-the parallel driver (``prange``) and the serial one give identical trajectories.
+the parallel driver (``prange``) and the serial one give identical trajectories
+(every layout, the strips included, is the same for any number of chunks).
 Small worlds use the serial driver, since starting a parallel loop costs more
 than stepping a few thousand sprites.
 
 All settings travel in one float64 array, indexed by the ``P_*`` constants below,
 so that the kernels keep a stable signature.
+
+Speed (notes for whoever changes these kernels; measured on the project's 2-core
+machine at 100,000 flocking sprites): the kernels are bound by instructions and
+their latency, not by memory. What mattered: unsigned indices (``_U``; numba
+wraps negative signed indices round at every access, a quarter of all
+instructions), the step split into passes over blocks of sprites, no branch that
+varies from sprite to sprite, loops of a fixed length where the compiler should
+use SIMD (it will not vectorise loops of a few iterations), and no store
+followed at once by a wider load of the same bytes (a stalled store forward).
+What did not: finer grid cells (fewer candidates, more rows), a branch-free
+prefilter of the candidates, vector blocks per grid row.
 """
 
 from __future__ import annotations
@@ -37,9 +54,11 @@ from numba import njit, prange
 # loop leaves the simulation's parallel regions for its own work (drawing), and on
 # a machine whose cores are busy the spinning workers then fight the main thread:
 # measured on 2 cores with another process running, a 10,000-sprite step took 30 ms
-# instead of 2. Passive waiting costs a wake-up per region and is never
-# pathological. (Read by libgomp when numba first starts it; an explicit setting
-# wins.)
+# instead of 2; and 100,000 sprites stepped between 2 ms of other work per frame
+# took 46 ms with OMP_WAIT_POLICY=active against 12 to 17 ms passive (the other
+# core busy). Passive waiting costs a wake-up per parallel region (six per step)
+# and is never pathological. (Read by libgomp when numba first starts it; an
+# explicit setting wins.)
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 # Controller modes (see engine.sim.Controller).
@@ -103,6 +122,17 @@ N_PARAMS = 42
 
 _TWO_PI = 2.0 * math.pi
 
+# Unsigned indices spare numba's wrap-around of negative ones (see step_range).
+_U = np.uint64
+
+STEP_BLOCK = 128       # sprites per block of the step's passes (see step_range)
+PLAN_ROWS = 9          # per-sprite entries of the plan between those passes; a
+                       # step's scratch row holds the largest out-degree, then
+                       # PLAN_ROWS * STEP_BLOCK entries
+FLOCK_LANES = 32       # candidates per SIMD block of the flocking sums
+STRIP_COPY = 4         # slots per copy when building the strips
+GRID_PARALLEL_MIN = 16384  # sprites from which the parallel driver builds the grid in parallel
+
 
 # --------------------------------------------------------------------------- RNG
 
@@ -146,8 +176,10 @@ FLAG_PHASE_SHIFT = 2   # grid_flags bits 2..7: the sprite's flocking phase
 
 
 @njit(cache=True)
-def grid_count(start, stop, pos, params, cell_of, counts):
-    """Cells of sprites ``start..stop-1`` into ``cell_of``; their histogram into
+def grid_count(start, stop, pos, role, mode, flock_phase, params, cell_of, sprite_flags,
+               counts):
+    """Cells of sprites ``start..stop-1`` into ``cell_of`` and their flags (role,
+    flocking, phase: see ``FLAG_*``) into ``sprite_flags``; their histogram into
     ``counts`` (one row of per-chunk counts)."""
     image = params[P_PLANE] == PLANE_IMAGE
     u0 = params[P_GRID_U0]
@@ -156,11 +188,14 @@ def grid_count(start, stop, pos, params, cell_of, counts):
     gu = int(params[P_GRID_GU])
     gv = int(params[P_GRID_GV])
     counts[:] = 0
-    for k in range(start, stop):
+    for k in range(_U(start), _U(stop)):
         v = pos[k, 1] if image else -pos[k, 2]
-        c = _cell(v, v0, inv, gv) * gu + _cell(pos[k, 0], u0, inv, gu)
+        c = _U(_cell(v, v0, inv, gv) * gu + _cell(pos[k, 0], u0, inv, gu))
         cell_of[k] = c
         counts[c] += 1
+        flags = FLAG_PREDATOR if role[k] == ROLE_PREDATOR else 0
+        flags |= FLAG_FLOCKS if mode[k] == MODE_FLOCK else 0
+        sprite_flags[k] = flags | (flock_phase[k] << FLAG_PHASE_SHIFT)
 
 
 @njit(cache=True)
@@ -180,39 +215,106 @@ def grid_offsets(counts, cell_start):
 
 
 @njit(cache=True)
-def grid_scatter(start, stop, pos, heading, role, mode, flock_phase, params, cell_of,
-                 cursor, items, grid_data, grid_flags):
+def grid_scatter(start, stop, cell_of, cursor, items):
     """Place sprites ``start..stop-1`` at their slots (``cursor``: this chunk's next
-    slot per cell): ids into ``items``, the snapshot (plane u, v and unit heading
-    u, v) into ``grid_data``, role, flocking and phase into ``grid_flags``."""
-    image = params[P_PLANE] == PLANE_IMAGE
-    for k in range(start, stop):
-        c = cell_of[k]
-        s = cursor[c]
-        cursor[c] = s + 1
+    slot per cell): their ids into ``items``."""
+    for k in range(_U(start), _U(stop)):
+        c = _U(cell_of[k])
+        s = _U(cursor[c])
+        cursor[c] = s + _U(1)
         items[s] = k
+
+
+@njit(cache=True)
+def grid_gather(start, stop, pos, heading, sprite_flags, params, items, grid_data,
+                grid_flags):
+    """The snapshot of the sprites in grid slots ``start..stop-1``: plane u, v and
+    unit heading u, v (the rows of ``grid_data``, each contiguous in grid order),
+    and their flags in ``grid_flags``.
+
+    Done slot by slot after the ids are placed, rather than while placing them:
+    reads from scattered sprites overlap one another, where scattered writes
+    into four rows would each fetch a cache line first."""
+    image = params[P_PLANE] == PLANE_IMAGE
+    for s in range(_U(start), _U(stop)):
+        k = _U(items[s])
         hu = heading[k, 0]
         hv = heading[k, 1]
         norm = math.sqrt(hu * hu + hv * hv)
-        if norm > 1e-9:
-            hu /= norm
-            hv /= norm
-        else:
-            hu = 0.0
-            hv = 0.0
-        grid_data[s, 0] = pos[k, 0]
-        grid_data[s, 1] = pos[k, 1] if image else -pos[k, 2]
-        grid_data[s, 2] = hu
-        grid_data[s, 3] = hv
-        flags = FLAG_PREDATOR if role[k] == ROLE_PREDATOR else 0
-        if mode[k] == MODE_FLOCK:
-            flags |= FLAG_FLOCKS
-        grid_flags[s] = flags | (flock_phase[k] << FLAG_PHASE_SHIFT)
+        inv = 1.0 / norm if norm > 1e-9 else 0.0
+        grid_data[0, s] = pos[k, 0]
+        grid_data[1, s] = pos[k, 1] if image else -pos[k, 2]
+        grid_data[2, s] = hu * inv
+        grid_data[3, s] = hv * inv
+        grid_flags[s] = sprite_flags[k]
 
 
-@njit(cache=True, fastmath={"reassoc", "contract", "arcp", "nsz"})
+@njit(cache=True)
+def strip_bases(cell_start, params, strip_start):
+    """First slot of each strip (``strip_start[y, 0]``); returns their total length.
+
+    Strip ``y`` holds, column by column, the cells of grid rows ``y - ring`` to
+    ``y + ring``: so every sprite of row ``y`` finds all its flocking candidates,
+    between two columns, in one run of strip ``y`` (see ``flock_range``). Each
+    strip is followed by ``STRIP_COPY`` spare slots (see ``strip_build``).
+    """
+    g_nu = int(params[P_GRID_GU])
+    g_nv = int(params[P_GRID_GV])
+    ring = int(params[P_GRID_RING])
+    total = 0
+    for y in range(g_nv):
+        strip_start[y, 0] = total
+        lo = max(y - ring, 0)
+        hi = min(y + ring + 1, g_nv)
+        total += cell_start[hi * g_nu] - cell_start[lo * g_nu] + STRIP_COPY
+    return total
+
+
+@njit(cache=True)
+def strip_build(y_start, y_stop, cell_start, grid_data, params, strip_start, strip_data):
+    """Strips ``y_start..y_stop-1`` (see ``strip_bases``, which must run first):
+    the snapshot rows copied column by column, and ``strip_start[y, x]`` the
+    first slot of column ``x`` (``x = columns`` ends the strip).
+
+    A cell is copied ``STRIP_COPY`` slots at a time, past its end if shorter
+    (the next cell's copy overwrites the excess; the last one spills into the
+    strip's spare slots): a loop of a fixed length, where one that ran for
+    each cell's own few sprites would mispredict its exit at every cell.
+    ``grid_data`` has ``STRIP_COPY`` columns of slack to read past its end.
+    """
+    g_nu = int(params[P_GRID_GU])
+    g_nv = int(params[P_GRID_GV])
+    ring = int(params[P_GRID_RING])
+    chunk = _U(STRIP_COPY)
+    for y in range(y_start, y_stop):
+        lo = max(y - ring, 0)
+        hi = min(y + ring + 1, g_nv)
+        out = _U(strip_start[y, 0])
+        for x in range(g_nu):
+            strip_start[y, x] = out
+            for yy in range(lo, hi):
+                c = _U(yy * g_nu + x)
+                src = _U(cell_start[c])
+                length = _U(cell_start[c + _U(1)]) - src
+                done = _U(0)
+                while True:
+                    for l in range(STRIP_COPY):
+                        o = out + done + _U(l)
+                        i = src + done + _U(l)
+                        strip_data[0, o] = grid_data[0, i]
+                        strip_data[1, o] = grid_data[1, i]
+                        strip_data[2, o] = grid_data[2, i]
+                        strip_data[3, o] = grid_data[3, i]
+                    done += chunk
+                    if done >= length:
+                        break
+                out += length
+        strip_start[y, g_nu] = out
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp", "nsz"})
 def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_flags,
-                flock_goal):
+                todo, strip_start, strip_data, flock_goal):
     """Reynolds flocking goals of the flocking sprites in grid slots ``start..stop-1``.
 
     Reads only the grid snapshot and writes ``flock_goal[k]`` (the sum of the
@@ -220,13 +322,17 @@ def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_fl
     simulation step ``step``: sprite k's goal is recomputed when
     ``step % every == flock_phase[k]`` (the phase travels in ``grid_flags``), so
     the work is spread evenly over the steps. In grid order, a sprite's
-    neighbours are near in memory.
+    neighbours are near in memory. ``todo[start:stop]`` is scratch. Without
+    predators the candidates come from the strips (``strip_bases``), which
+    must have been built for this step; with predators, from the grid's rows.
 
     The loops are written out flat on purpose: numba passes arrays to a called
     function with an atomic reference-count increment and decrement each, which,
     once per sprite, would cost more than the work. Floating-point sums may be
     reordered (``fastmath`` without the no-NaN and no-infinity assumptions); the
-    result stays deterministic.
+    result stays deterministic. ``error_model="numpy"`` drops numba's
+    zero-division checks (the divisions here cannot divide by zero, or divide
+    by an infinity on purpose).
     """
     g_u0 = params[P_GRID_U0]
     g_v0 = params[P_GRID_V0]
@@ -257,24 +363,42 @@ def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_fl
     nb2_32 = np.float32(nb2)
     sep2_32 = np.float32(sep2)
     sep_eps_32 = np.float32(max(sep_eps, 1e-12))
+    g_pu = grid_data[0]
+    g_pv = grid_data[1]
+    g_hu = grid_data[2]
+    g_hv = grid_data[3]
+    # Candidate runs of one sprite: first and last slot + 1, one grid row each.
+    runs = np.empty((2 * ring + 1, 2), np.int64)
+    # The strips (see strip_bases), read in blocks that may run past a strip's
+    # end by up to FLOCK_LANES - 1 slots (strip_data has that slack).
+    reach = math.sqrt(reach2)
+    lanes = _U(FLOCK_LANES)
+    st_u = strip_data[0]
+    st_v = strip_data[1]
+    st_hu = strip_data[2]
+    st_hv = strip_data[3]
+    far = np.float32(1e30)
 
+    # The sprites whose turn it is, gathered first without a branch (in grid
+    # order their phases alternate at random, and a mispredicted branch per
+    # slot would cost as much as the gathering).
     every = max(int(params[P_FLOCK_EVERY]), 1)
-    phase = step % every
-    for s_ in range(start, stop):
+    wanted = FLAG_FLOCKS | ((step % every) << FLAG_PHASE_SHIFT)
+    n_todo = _U(start)
+    for s_ in range(_U(start), _U(stop)):
+        todo[n_todo] = s_
+        n_todo += _U(1) if (grid_flags[s_] & ~FLAG_PREDATOR) == wanted else _U(0)
+
+    for t_ in range(_U(start), n_todo):
+        s_ = _U(todo[t_])
         flags = grid_flags[s_]
-        if (flags & FLAG_FLOCKS) == 0:
-            continue
-        if (flags >> FLAG_PHASE_SHIFT) != phase:
-            continue
-        k = items[s_]
+        k = _U(items[s_])
         rk = ROLE_PREDATOR if (flags & FLAG_PREDATOR) != 0 else ROLE_PREY
-        pu32 = grid_data[s_, 0]
-        pv32 = grid_data[s_, 1]
+        pu32 = g_pu[s_]
+        pv32 = g_pv[s_]
         pu = float(pu32)
         pv = float(pv32)
-        # Reynolds flocking from the grid snapshot, plus flee or chase. Cells of
-        # one grid row are contiguous in grid order, so each row in reach is
-        # one run of candidates.
+        # Reynolds flocking from the grid snapshot, plus flee or chase.
         cv = _cell(pv, g_v0, g_inv, g_nv)
         # float32 accumulators: exact enough for a steering direction.
         sep_u = f32_zero
@@ -291,30 +415,31 @@ def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_fl
         best_u = 0.0
         best_v = 0.0
         found = False
-        for yc in range(max(cv - ring, 0), min(cv + ring + 1, g_nv)):
-            y0 = g_v0 + yc * g_cell
-            dy = y0 - pv if pv < y0 else (pv - y0 - g_cell if pv > y0 + g_cell else 0.0)
-            if dy * dy >= reach2:
-                continue
-            half = math.sqrt(reach2 - dy * dy)
-            x_lo = _cell(pu - half, g_u0, g_inv, g_nu)
-            x_hi = _cell(pu + half, g_u0, g_inv, g_nu)
-            s0 = cell_start[yc * g_nu + x_lo]
-            s1 = cell_start[yc * g_nu + x_hi + 1]
-            if not has_pred:
-                # The common case, without branches on the distances (a
-                # mispredicted branch per candidate costs more than all the
-                # arithmetic), in float32. The sprite itself is in range
-                # (d = 0): it adds to the count and alignment only, and is
-                # taken out below.
-                for s in range(s0, s1):
-                    ndu = pu32 - grid_data[s, 0]
-                    ndv = pv32 - grid_data[s, 1]
+        if not has_pred:
+            # The common case: no branch on the distances (a mispredicted branch
+            # per candidate costs more than all the arithmetic), in float32, and
+            # in SIMD. The sprite's strip holds all its candidates in one run
+            # (the columns in reach of all its grid rows), so the sums run in
+            # whole blocks of FLOCK_LANES candidates, the tail masked: the
+            # compiler turns a loop of a known length into vector instructions,
+            # where the rows' runs of a few candidates each were too short for
+            # its vector loops. The sprite itself is in range (d = 0): it adds
+            # to the count and alignment only, and is taken out below.
+            x_lo = _cell(pu - reach, g_u0, g_inv, g_nu)
+            x_hi = _cell(pu + reach, g_u0, g_inv, g_nu)
+            s0 = _U(strip_start[cv, x_lo])
+            s1 = _U(strip_start[cv, x_hi + 1])
+            for b0 in range(s0, s1, lanes):
+                for l in range(FLOCK_LANES):
+                    s = b0 + _U(l)
+                    ndu = pu32 - st_u[s]
+                    ndv = pv32 - st_v[s]
                     nd2 = ndu * ndu + ndv * ndv
+                    nd2 = nd2 if s < s1 else far
                     inside = f32_one if nd2 < nb2_32 else f32_zero
                     count += inside
-                    ali_u += inside * grid_data[s, 2]
-                    ali_v += inside * grid_data[s, 3]
+                    ali_u += inside * st_hu[s]
+                    ali_v += inside * st_hv[s]
                     coh_u -= inside * ndu
                     coh_v -= inside * ndv
                     # Separation (sep2 - d^2) / (d^2 + eps): strongest close
@@ -323,62 +448,78 @@ def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_fl
                     sep_u += ndu * push
                     sep_v += ndv * push
                     coincident += f32_one if nd2 < f32_tiny else f32_zero
-                continue
-            for s in range(s0, s1):
-                ndu = pu32 - grid_data[s, 0]
-                ndv = pv32 - grid_data[s, 1]
-                nd2 = ndu * ndu + ndv * ndv
-                if nd2 >= reach2:
-                    continue
-                j = items[s]
-                if j == k:
-                    continue
-                rj = ROLE_PREDATOR if (grid_flags[s] & FLAG_PREDATOR) != 0 else ROLE_PREY
-                if rk == ROLE_PREDATOR and rj == ROLE_PREY:
-                    if nd2 < best2:
-                        best2 = nd2
-                        best_u = -ndu
-                        best_v = -ndv
-                        found = True
-                    continue
-                if rk == ROLE_PREY and rj == ROLE_PREDATOR:
-                    if nd2 < fear2:
-                        d = math.sqrt(nd2)
-                        if d > 1e-6:
-                            fear_w = (1.0 - d / fear_r) / d
-                            flee_u += ndu * fear_w
-                            flee_v += ndv * fear_w
-                    continue
-                if nd2 >= nb2:
-                    continue
-                count += f32_one
-                ali_u += grid_data[s, 2]
-                ali_v += grid_data[s, 3]
-                coh_u -= ndu
-                coh_v -= ndv
-                if nd2 < sep2_32:
-                    push = (sep2_32 - nd2) / (nd2 + sep_eps_32)
-                    sep_u += ndu * push
-                    sep_v += ndv * push
+        else:
+            # Cells of one grid row are contiguous in grid order, so each row
+            # in reach is one run of candidates.
+            n_runs = 0
+            for yc in range(max(cv - ring, 0), min(cv + ring + 1, g_nv)):
+                y0 = g_v0 + yc * g_cell
+                dy = max(y0 - pv, pv - y0 - g_cell, 0.0)
+                half = math.sqrt(max(reach2 - dy * dy, 0.0))
+                x_lo = _cell(pu - half, g_u0, g_inv, g_nu)
+                x_hi = _cell(pu + half, g_u0, g_inv, g_nu)
+                s0 = cell_start[_U(yc * g_nu + x_lo)]
+                s1 = cell_start[_U(yc * g_nu + x_hi + 1)]
+                runs[n_runs, 0] = s0
+                runs[n_runs, 1] = s1 if dy * dy < reach2 else s0
+                n_runs += 1
+            for r in range(n_runs):
+                for s in range(_U(runs[r, 0]), _U(runs[r, 1])):
+                    ndu = pu32 - g_pu[s]
+                    ndv = pv32 - g_pv[s]
+                    nd2 = ndu * ndu + ndv * ndv
+                    if nd2 >= reach2:
+                        continue
+                    j = _U(items[s])
+                    if j == k:
+                        continue
+                    rj = ROLE_PREDATOR if (grid_flags[s] & FLAG_PREDATOR) != 0 else ROLE_PREY
+                    if rk == ROLE_PREDATOR and rj == ROLE_PREY:
+                        if nd2 < best2:
+                            best2 = nd2
+                            best_u = -ndu
+                            best_v = -ndv
+                            found = True
+                        continue
+                    if rk == ROLE_PREY and rj == ROLE_PREDATOR:
+                        if nd2 < fear2:
+                            d = math.sqrt(nd2)
+                            if d > 1e-6:
+                                fear_w = (1.0 - d / fear_r) / d
+                                flee_u += ndu * fear_w
+                                flee_v += ndv * fear_w
+                        continue
+                    if nd2 >= nb2:
+                        continue
+                    count += f32_one
+                    ali_u += g_hu[s]
+                    ali_v += g_hv[s]
+                    coh_u -= ndu
+                    coh_v -= ndv
+                    if nd2 < sep2_32:
+                        push = (sep2_32 - nd2) / (nd2 + sep_eps_32)
+                        sep_u += ndu * push
+                        sep_v += ndv * push
         sep_u *= np.float32(sep_scale)  # at most about 1 per neighbour
         sep_v *= np.float32(sep_scale)
         if not has_pred:
             # Take the sprite itself out (grid slot s_ is its own).
             count -= f32_one
-            ali_u -= grid_data[s_, 2]
-            ali_v -= grid_data[s_, 3]
+            ali_u -= g_hu[s_]
+            ali_v -= g_hv[s_]
             if coincident > 1.5:
                 # Other sprites exactly here (spawned together, so in this very
                 # cell): push apart along a direction fixed by each pair, the
                 # two of a pair opposite ways.
                 c = cv * g_nu + _cell(pu, g_u0, g_inv, g_nu)
+                me = np.int64(k)
                 for s in range(cell_start[c], cell_start[c + 1]):
-                    j = items[s]
-                    if j != k and grid_data[s, 0] == pu32 and grid_data[s, 1] == pv32:
-                        lo = min(j, k)
-                        hi = max(j, k)
+                    j = np.int64(items[s])
+                    if j != me and g_pu[s] == pu32 and g_pv[s] == pv32:
+                        lo = min(j, me)
+                        hi = max(j, me)
                         angle = ((lo * 2654435761 + hi * 40503) % 4096) * (_TWO_PI / 4096)
-                        sign = 1.0 if k == lo else -1.0
+                        sign = 1.0 if me == lo else -1.0
                         sep_u += np.float32(sign * math.cos(angle))
                         sep_v += np.float32(sign * math.sin(angle))
         gu = params[P_W_SEP] * sep_u
@@ -399,29 +540,127 @@ def flock_range(start, stop, step, params, cell_start, items, grid_data, grid_fl
         flock_goal[k, 1] = gv
 
 
+# ------------------------------------------------------------- choice tables
+
+CHOICE_SEGMENTS = 3    # segments of w per (level, sprite, direction) in the choice table
+
+
+@njit(cache=True)
+def choice_tables(edge_offsets, edge_target, edge_cost, future, free_future):
+    """The greedy choice, decided ahead for every (level, sprite, direction).
+
+    With ``b = a + 1`` (cyclically), the future cost of out-edge ``e`` of sprite
+    ``i`` at level ``n`` and weight ``w`` is ``F_e(w) = c_e + (1 - w) A_e + w B_e``
+    (``A``, ``B``: ``future[n, target, a]`` and ``[.., b]``), a line in ``w``, so the
+    cheapest edge as ``w`` runs from 0 to 1 is the lower envelope of a few lines:
+    a few segments. Returns
+
+    - ``choice_w[n, i, a, :]``: the weights at which the envelope's segments end
+      (2.0 past the last);
+    - ``choice_e[n, i, a, :]``: as offsets from the sprite's first edge, the
+      cheapest edge at ``w = 0`` exactly, at ``w = 1`` exactly, then of each
+      segment, then the number of segments (0: more than ``CHOICE_SEGMENTS``, or
+      more than 255 edges; the step then compares the edges itself);
+    - ``free_best[i]``: the cheapest edge in free play (an edge index).
+
+    Equal costs go to the first edge, as in the step's own loop; only a weight
+    within rounding of a segment's end may pick the other of two edges that are
+    then equally cheap.
+    """
+    n_levels, n_sprites, n_dir = future.shape
+    choice_w = np.full((n_levels, n_sprites, n_dir, CHOICE_SEGMENTS - 1), 2.0, np.float32)
+    choice_e = np.zeros((n_levels, n_sprites, n_dir, CHOICE_SEGMENTS + 3), np.uint8)
+    free_best = np.empty(n_sprites, np.int64)
+    alpha = np.empty(max(np.max(np.diff(edge_offsets)), 1), np.float64)
+    beta = np.empty_like(alpha)
+    at_one = np.empty_like(alpha)
+    for i in range(n_sprites):
+        e0 = edge_offsets[i]
+        m = edge_offsets[i + 1] - e0
+        best = e0
+        best_f = np.inf
+        for e in range(e0, e0 + m):
+            f = edge_cost[e] + free_future[edge_target[e]]
+            if f < best_f:
+                best_f = f
+                best = e
+        free_best[i] = best
+        if m > 255:
+            continue  # (segment counts stay 0)
+        for level in range(n_levels):
+            for a in range(n_dir):
+                b = a + 1 if a + 1 < n_dir else 0
+                for q in range(m):
+                    j = edge_target[e0 + q]
+                    c = np.float64(edge_cost[e0 + q])
+                    alpha[q] = c + np.float64(future[level, j, a])   # F at w = 0
+                    at_one[q] = c + np.float64(future[level, j, b])  # F at w = 1
+                    beta[q] = at_one[q] - alpha[q]
+                # At w = 0 and w = 1 exactly: the first of the cheapest.
+                q0 = 0
+                q1 = 0
+                for q in range(1, m):
+                    if alpha[q] < alpha[q0]:
+                        q0 = q
+                    if at_one[q] < at_one[q1]:
+                        q1 = q
+                choice_e[level, i, a, 0] = q0
+                choice_e[level, i, a, 1] = q1
+                # Just past w = 0: the lowest line, then the one falling fastest,
+                # then the first.
+                cur = 0
+                for q in range(1, m):
+                    if (alpha[q] < alpha[cur]
+                            or (alpha[q] == alpha[cur] and beta[q] < beta[cur])):
+                        cur = q
+                choice_e[level, i, a, 2] = cur
+                n_seg = 1
+                w_cur = 0.0
+                while True:
+                    # The next line to cross below the current one, before w = 1.
+                    nxt = -1
+                    w_next = 1.0
+                    for q in range(m):
+                        if beta[q] < beta[cur]:
+                            wx = max((alpha[q] - alpha[cur]) / (beta[cur] - beta[q]), w_cur)
+                            if wx < w_next or (nxt >= 0 and wx == w_next
+                                               and beta[q] < beta[nxt]):
+                                w_next = wx
+                                nxt = q
+                    if nxt < 0:
+                        break
+                    if n_seg == CHOICE_SEGMENTS:
+                        n_seg = 0  # too many: the step compares the edges itself
+                        break
+                    choice_w[level, i, a, n_seg - 1] = w_next
+                    choice_e[level, i, a, 2 + n_seg] = nxt
+                    n_seg += 1
+                    cur = nxt
+                    w_cur = w_next
+                choice_e[level, i, a, CHOICE_SEGMENTS + 2] = n_seg
+    return choice_w, choice_e, free_best
+
+
 # ----------------------------------------------------------------- the step
 
 @njit(cache=True)
 def _atan2(y, x):
     """``atan2(y, x)`` to about 2e-4 radians, several times faster than libm's.
 
-    The heading trim corrects any small error in the table lookup anyway.
+    The heading trim corrects any small error in the table lookup anyway. Written
+    with selects and no early return, so that it compiles without branches: the
+    quadrant of a goal is anybody's guess, and a mispredicted branch costs more
+    than the whole polynomial. ``atan2(0, 0)`` is 0.
     """
     ax = abs(x)
     ay = abs(y)
     big = max(ax, ay)
-    if big == 0.0:
-        return 0.0
-    a = min(ax, ay) / big
+    a = min(ax, ay) / (big if big > 0.0 else 1.0)
     s = a * a
     r = ((-0.0464964749 * s + 0.15931422) * s - 0.327622764) * s * a + a
-    if ay > ax:
-        r = 0.5 * math.pi - r
-    if x < 0.0:
-        r = math.pi - r
-    if y < 0.0:
-        r = -r
-    return r
+    r = 0.5 * math.pi - r if ay > ax else r
+    r = math.pi - r if x < 0.0 else r
+    return -r if y < 0.0 else r
 
 
 @njit(cache=True)
@@ -434,24 +673,45 @@ def _xorshift(x):
     return x, r
 
 
-@njit(cache=True, fastmath={"contract", "arcp", "afn"})
+@njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "afn"})
 def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector, rng,
                heading, scale, script_goal, clamps, trim, velocity, edge_offsets,
                edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
-               free_future, obstacles, flock_goal, scratch):
+               free_future, choice_w, choice_e, free_best, obstacles, flock_goal, scratch):
     """One step of sprites ``start..stop-1``.
 
     Per sprite: the goal from its controller (flocking goals come ready from
     ``flock_goal``) plus wall and obstacle steering; the blend-in bookkeeping; the
-    choice of the next sprite; the move. The body is one flat loop on purpose:
-    numba passes arrays to a called function with an atomic reference-count
-    increment and decrement each, which, once per sprite, would cost more than
-    the step itself. ``scratch`` holds at least the largest out-degree.
-    ``fastmath`` allows fused multiply-adds, reciprocals and faster library
-    functions, not the no-NaN and no-infinity assumptions.
+    choice of the next sprite; the move. ``scratch`` holds at least the largest
+    out-degree plus ``PLAN_ROWS * STEP_BLOCK`` entries.
+
+    How it is fast (at 100,000 sprites it went from 80 to about 50 ns per sprite):
+
+    - Flat loops: numba passes arrays to a called function with an atomic
+      reference-count increment and decrement each, which, once per sprite,
+      would cost more than the step itself.
+    - Unsigned indices (``_U``): numba wraps a negative signed index round, a
+      test and an addition on every array access, which made most of the
+      instructions here. Sprite ids, tiles, edges and directions are never
+      negative.
+    - Passes over blocks of sprites (goal; angle; table lookup; choice and
+      move), with a per-sprite plan in ``scratch`` between them: each pass is a
+      short chain of dependent steps, so the processor overlaps several sprites,
+      where the whole step for one sprite is one long chain (goal, angle,
+      table, edges, choice, velocity, position) that it could not.
+    - Selects instead of branches where the outcome varies from sprite to
+      sprite (clip the goal, heading at the goal, the cheapest edge so far).
+    - The greedy choice read from ``choice_tables`` (a few weights and edges per
+      level, sprite and direction) instead of comparing every out-edge; the
+      edges are compared only for a temperature above 0 and for the few
+      tables whose envelope has more than ``CHOICE_SEGMENTS`` segments.
+    - ``error_model="numpy"`` drops the zero-division checks (every division
+      here is guarded or harmless); ``fastmath`` allows fused multiply-adds,
+      reciprocals and faster library functions, not the no-NaN and
+      no-infinity assumptions.
     """
     image = params[P_PLANE] == PLANE_IMAGE
-    n_dir = directions.shape[0]
+    n_dir = _U(directions.shape[0])
     sigma_t = params[P_SIGMA_T]
     lo_u = params[P_LO_U]
     lo_v = params[P_LO_V]
@@ -470,287 +730,359 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
     inner_hi_v = hi_v - margin
     keep = params[P_HEADING_KEEP]
     trim_gain = params[P_TRIM_GAIN]
-    width = _TWO_PI / n_dir
+    width = _TWO_PI / directions.shape[0]
     sin_width = math.sin(min(width, 0.5 * math.pi))
     hysteresis = params[P_HYST]
     n_blend = int(params[P_BLEND])
-    n_bins = dir_bin.shape[0]
-    bin_scale = n_bins / _TWO_PI
+    last_bin = dir_bin.shape[0] - 1
+    bin_scale = dir_bin.shape[0] / _TWO_PI
     use_grid = params[P_USE_GRID] > 0.0
+    draw = sigma_t > 0.0
 
-    for k in range(start, stop):
-        pu = pos[k, 0]
-        pv = pos[k, 1] if image else -pos[k, 2]
+    # The plan, one row of STEP_BLOCK entries per quantity.
+    block = _U(STEP_BLOCK)
+    plan = _U(scratch.shape[0] - PLAN_ROWS * STEP_BLOCK)
+    plan_level = plan
+    plan_a = plan + block
+    plan_b = plan + _U(2) * block
+    plan_w = plan + _U(3) * block
+    plan_gu = plan + _U(4) * block
+    plan_gv = plan + _U(5) * block
+    plan_phi = plan + _U(6) * block
+    plan_err = plan + _U(7) * block
+    plan_flags = plan + _U(8) * block
 
-        # ---- goal from the controller
-        m = mode[k]
-        gu = 0.0
-        gv = 0.0
-        if m == MODE_KEYBOARD:
-            gu = params[P_KEY_U]
-            gv = params[P_KEY_V]
-        elif m == MODE_MOUSE:
-            if params[P_PTR_SET] > 0.0:
-                du = params[P_PTR_U] - pu
-                dv = params[P_PTR_V] - pv
-                d = math.sqrt(du * du + dv * dv)
-                # Hysteresis: an idling sprite (sector < 0) waits until the pointer
-                # is clearly away, so that it does not flicker between the two.
-                limit = params[P_RESUME_R] if sector[k] < 0 else params[P_IDLE_R]
-                if d > limit and d > 1e-9:
-                    gu = du / d
-                    gv = dv / d
-        elif m == MODE_SCRIPTED:
-            gu = script_goal[k, 0]
-            gv = script_goal[k, 1]
-        elif m == MODE_FLOCK and use_grid:
-            gu = flock_goal[k, 0]
-            gv = flock_goal[k, 1]
-        # Controllers ask with strength up to 1; longer requests are clipped.
-        # (Square roots and divisions only where needed: they are most of the
-        # cost of this part.)
-        n2 = gu * gu + gv * gv
-        if n2 > 1.0 + 1e-6:
-            inv = 1.0 / math.sqrt(n2)
-            gu *= inv
-            gv *= inv
-            n2 = 1.0
-        steered = False
+    for b0 in range(_U(max(start, 0)), _U(max(stop, 0)), block):
+        b1 = min(b0 + block, _U(stop))
 
-        # ---- walls: a term that grows quadratically inside the margin turns the
-        # goal towards the inside, long before the sprite reaches the wall. It is
-        # also measured where the sprite will be in wall_look steps at its
-        # present heading, so that a sprite swimming at a wall turns early (it
-        # needs the blend-in frames and a turn).
-        fu = pu + wall_look * heading[k, 0]
-        fv = pv + wall_look * heading[k, 1]
-        if margin > 0.0 and not (inner_lo_u < min(pu, fu) and max(pu, fu) < inner_hi_u
-                                 and inner_lo_v < min(pv, fv) and max(pv, fv) < inner_hi_v):
-            # Depth into the margin, now or ahead, whichever is deeper.
-            wu = 0.0
-            wv = 0.0
-            t = (lo_u + margin - min(pu, fu)) * inv_margin
-            if t > 0.0:
-                wu += t * t
-            t = (max(pu, fu) - (hi_u - margin)) * inv_margin
-            if t > 0.0:
-                wu -= t * t
-            t = (lo_v + margin - min(pv, fv)) * inv_margin
-            if t > 0.0:
-                wv += t * t
-            t = (max(pv, fv) - (hi_v - margin)) * inv_margin
-            if t > 0.0:
-                wv -= t * t
-            if wu != 0.0 or wv != 0.0:
-                steered = True
-                if wu * wu + wv * wv >= 1.0:
-                    # Heading out of the tank within wall_look steps: the wall
-                    # decides alone, so that no controller goal can cancel it
-                    # and leave the sprite drifting on into the glass.
-                    gu = wu
-                    gv = wv
-                else:
-                    gu += wall_gain * wu
-                    gv += wall_gain * wv
-
-        # ---- obstacles (discs in the plane): push outwards and sideways, on the
-        # side the sprite already heads to, so it swims round instead of stopping.
-        for o in range(n_obst):
-            du = pu - obstacles[o, 0]
-            dv = pv - obstacles[o, 1]
-            reach = obstacles[o, 2] + o_margin
-            d2 = du * du + dv * dv
-            if d2 >= reach * reach or d2 < 1e-18:
-                continue
-            d = math.sqrt(d2)
-            t = (reach - d) / o_margin
-            ru = du / d
-            rv = dv / d
-            side = 1.0 if (-rv * heading[k, 0] + ru * heading[k, 1]) >= 0.0 else -1.0
-            weight = params[P_OBST_GAIN] * t * t
-            gu += weight * (ru - side * rv)
-            gv += weight * (rv + side * ru)
-            steered = True
-
-        if steered:
-            n2 = gu * gu + gv * gv
-        if n2 >= goal_eps2 and n2 > 0.0:
-            if abs(n2 - 1.0) > 1e-6:
-                inv = 1.0 / math.sqrt(n2)
-                gu *= inv
-                gv *= inv
-        else:
-            gu = 0.0
-            gv = 0.0
-        goal[k, 0] = gu
-        goal[k, 1] = gv
-
-        # ---- blend-in bookkeeping and table interpolation
-        level = -1
-        a = 0
-        b = 0
-        w = 0.0
-        if gu != 0.0 or gv != 0.0:
-            phi = _atan2(gv, gu)
-            if phi < 0.0:
-                phi += _TWO_PI
-            # The directions around phi: bin lookup, then step past any direction
-            # inside the bin (written out again below for the trimmed angle).
-            a = dir_bin[min(int(phi * bin_scale), n_bins - 1)]
-            for _ in range(n_dir):
-                b = a + 1 if a + 1 < n_dir else 0
-                if b == 0 or directions[b] > phi:
-                    break
-                a = b
-            offset = phi - directions[a]
-            if offset < 0.0:
-                offset += _TWO_PI
-            w = min(offset * dir_inv_gap[a], 1.0)
-            nearest = a if w < 0.5 else b
-
-            old = sector[k]
-            if old != nearest:
-                # Hysteresis: a goal wobbling on a sector border must not restart
-                # the blend-in at every step (which would keep the direction term
-                # off).
-                if (old < 0 or abs(_wrap(phi - directions[old]))
-                        > abs(_wrap(phi - directions[nearest])) + hysteresis):
-                    sector[k] = nearest
-                    blend[k] = n_blend
-                    trim[k] = 0.0
-            level = blend[k]
-
-            # Heading trim: interpolating two tables blends their costs, and the
-            # walk the blend prefers need not head at the goal (it leans to one
-            # table's direction, or to wherever the footage's loops go). Once the
-            # direction term is on and the sprite heads roughly at the goal,
-            # integrate the error between the goal and the smoothed heading, and
-            # look the tables up at goal + trim, so that the mean heading
-            # converges to the goal itself.
-            # Is the sprite heading roughly at the goal (within a sector)? The
-            # sine of the error stands in for the angle.
+        # ---- goal from the controller, plus walls and obstacles
+        for k in range(b0, b1):
+            q = k - b0
+            pu = pos[k, 0]
+            pv = pos[k, 1] if image else -pos[k, 2]
             hu = heading[k, 0]
             hv = heading[k, 1]
+            m = mode[k]
+            gu = 0.0
+            gv = 0.0
+            if m == MODE_KEYBOARD:
+                gu = params[P_KEY_U]
+                gv = params[P_KEY_V]
+            elif m == MODE_MOUSE:
+                if params[P_PTR_SET] > 0.0:
+                    du = params[P_PTR_U] - pu
+                    dv = params[P_PTR_V] - pv
+                    d = math.sqrt(du * du + dv * dv)
+                    # Hysteresis: an idling sprite (sector < 0) waits until the
+                    # pointer is clearly away, so that it does not flicker
+                    # between the two.
+                    limit = params[P_RESUME_R] if sector[k] < 0 else params[P_IDLE_R]
+                    if d > limit and d > 1e-9:
+                        gu = du / d
+                        gv = dv / d
+            elif m == MODE_SCRIPTED:
+                gu = script_goal[k, 0]
+                gv = script_goal[k, 1]
+            elif m == MODE_FLOCK and use_grid:
+                gu = flock_goal[k, 0]
+                gv = flock_goal[k, 1]
+            # Controllers ask with strength up to 1; longer requests are clipped
+            # (below: where no wall or obstacle adds to the goal, the
+            # normalisation does the same).
+            n2 = gu * gu + gv * gv
+            steered = False
+
+            # Walls: a term that grows quadratically inside the margin turns the
+            # goal towards the inside, long before the sprite reaches the wall.
+            # It is also measured where the sprite will be in wall_look steps at
+            # its present heading, so that a sprite swimming at a wall turns
+            # early (it needs the blend-in frames and a turn).
+            fu = pu + wall_look * hu
+            fv = pv + wall_look * hv
+            wu = 0.0
+            wv = 0.0
+            if margin > 0.0 and not (inner_lo_u < min(pu, fu) and max(pu, fu) < inner_hi_u
+                                     and inner_lo_v < min(pv, fv)
+                                     and max(pv, fv) < inner_hi_v):
+                # Depth into the margin, now or ahead, whichever is deeper.
+                t = (lo_u + margin - min(pu, fu)) * inv_margin
+                if t > 0.0:
+                    wu += t * t
+                t = (max(pu, fu) - (hi_u - margin)) * inv_margin
+                if t > 0.0:
+                    wu -= t * t
+                t = (lo_v + margin - min(pv, fv)) * inv_margin
+                if t > 0.0:
+                    wv += t * t
+                t = (max(pv, fv) - (hi_v - margin)) * inv_margin
+                if t > 0.0:
+                    wv -= t * t
+            # Obstacles (discs in the plane): push outwards and sideways, on the
+            # side the sprite already heads to, so it swims round instead of
+            # stopping.
+            ou = 0.0
+            ov = 0.0
+            for o in range(n_obst):
+                du = pu - obstacles[o, 0]
+                dv = pv - obstacles[o, 1]
+                reach = obstacles[o, 2] + o_margin
+                d2 = du * du + dv * dv
+                if d2 >= reach * reach or d2 < 1e-18:
+                    continue
+                d = math.sqrt(d2)
+                t = (reach - d) / o_margin
+                ru = du / d
+                rv = dv / d
+                side = 1.0 if (-rv * hu + ru * hv) >= 0.0 else -1.0
+                weight = params[P_OBST_GAIN] * t * t
+                ou += weight * (ru - side * rv)
+                ov += weight * (rv + side * ru)
+                steered = True
+            walls = wu != 0.0 or wv != 0.0
+            if walls or steered:
+                steered = True
+                if n2 > 1.0 + 1e-6:
+                    inv = 1.0 / math.sqrt(n2)
+                    gu *= inv
+                    gv *= inv
+                if walls:
+                    if wu * wu + wv * wv >= 1.0:
+                        # Heading out of the tank within wall_look steps: the
+                        # wall decides alone, so that no controller goal can
+                        # cancel it and leave the sprite drifting on into the
+                        # glass.
+                        gu = wu
+                        gv = wv
+                    else:
+                        gu += wall_gain * wu
+                        gv += wall_gain * wv
+                gu += ou
+                gv += ov
+                n2 = gu * gu + gv * gv
+            # A unit goal, or none (free play) when too short (a clipped goal
+            # counts as 1 long).
+            clipped = not steered and n2 > 1.0 + 1e-6
+            some = (1.0 if clipped else n2) >= goal_eps2 and n2 > 0.0
+            inv = 1.0 / math.sqrt(max(n2, 1e-300))
+            factor = (inv if abs(n2 - 1.0) > 1e-6 else 1.0) if some else 0.0
+            gu *= factor
+            gv *= factor
+            goal[k, 0] = gu
+            goal[k, 1] = gv
+            scratch[plan_gu + q] = gu
+            scratch[plan_gv + q] = gv
+
+        # ---- the goal's angle, and whether the sprite heads roughly at it
+        # (within a sector; the sine of the error stands in for the angle)
+        for k in range(b0, b1):
+            q = k - b0
+            gu = scratch[plan_gu + q]
+            gv = scratch[plan_gv + q]
+            hu = heading[k, 0]
+            hv = heading[k, 1]
+            phi = _atan2(gv, gu)
+            scratch[plan_phi + q] = phi + _TWO_PI if phi < 0.0 else phi
             h2 = hu * hu + hv * hv
-            aligned = False
-            err = 0.0
-            if h2 > 0.0:
-                err = (hu * gv - hv * gu) / math.sqrt(h2)
-                aligned = hu * gu + hv * gv > 0.0 and abs(err) < sin_width
-            if level == 0 and trim_gain > 0.0 and h2 > 0.0:
-                t = trim[k]
-                if aligned:
-                    t += trim_gain * err
+            moving = h2 > 0.0
+            err = (hu * gv - hv * gu) / math.sqrt(max(h2, 1e-300))
+            aligned = moving and hu * gu + hv * gv > 0.0 and abs(err) < sin_width
+            scratch[plan_err + q] = err if moving else 0.0
+            # 0: not moving; 1: moving; 2: moving and heading at the goal.
+            scratch[plan_flags + q] = (2.0 if aligned else 1.0) if moving else 0.0
+
+        # ---- blend-in bookkeeping and table interpolation
+        for k in range(b0, b1):
+            q = k - b0
+            level = -1
+            a = _U(0)
+            b = _U(0)
+            w = 0.0
+            if scratch[plan_gu + q] != 0.0 or scratch[plan_gv + q] != 0.0:
+                phi = scratch[plan_phi + q]
+                # The directions around phi: bin lookup, then step past any
+                # direction inside the bin (written out again below for the
+                # trimmed angle).
+                a = _U(dir_bin[_U(min(max(int(phi * bin_scale), 0), last_bin))])
+                for _ in range(n_dir):
+                    b = a + _U(1) if a + _U(1) < n_dir else _U(0)
+                    if b == _U(0) or directions[b] > phi:
+                        break
+                    a = b
+                offset = phi - directions[a]
+                offset = offset + _TWO_PI if offset < 0.0 else offset
+                w = min(offset * dir_inv_gap[a], 1.0)
+                nearest = np.int64(a if w < 0.5 else b)
+
+                old = np.int64(sector[k])
+                if old != nearest:
+                    # Hysteresis: a goal wobbling on a sector border must not
+                    # restart the blend-in at every step (which would keep the
+                    # direction term off).
+                    if (old < 0 or abs(_wrap(phi - directions[old]))
+                            > abs(_wrap(phi - directions[nearest])) + hysteresis):
+                        sector[k] = nearest
+                        blend[k] = n_blend
+                        trim[k] = 0.0
+                level = np.int64(blend[k])
+
+                # Heading trim: interpolating two tables blends their costs, and
+                # the walk the blend prefers need not head at the goal (it leans
+                # to one table's direction, or to wherever the footage's loops
+                # go). Once the direction term is on and the sprite heads roughly
+                # at the goal, integrate the error between the goal and the
+                # smoothed heading, and look the tables up at goal + trim, so
+                # that the mean heading converges to the goal itself.
+                flags = scratch[plan_flags + q]
+                aligned = flags > 1.5
+                if level == 0 and trim_gain > 0.0 and flags > 0.5:
+                    t = trim[k]
+                    # Still turning (not aligned): decay, so as not to wind up.
+                    t = t + trim_gain * scratch[plan_err + q] if aligned else t * 0.9
+                    t = min(max(t, -width), width)
+                    trim[k] = t
+                    if t != 0.0:
+                        psi = phi + t
+                        psi = psi + _TWO_PI if psi < 0.0 else psi
+                        psi = psi - _TWO_PI if psi >= _TWO_PI else psi
+                        a = _U(dir_bin[_U(min(max(int(psi * bin_scale), 0), last_bin))])
+                        for _ in range(n_dir):
+                            b = a + _U(1) if a + _U(1) < n_dir else _U(0)
+                            if b == _U(0) or directions[b] > psi:
+                                break
+                            a = b
+                        offset = psi - directions[a]
+                        offset = offset + _TWO_PI if offset < 0.0 else offset
+                        w = min(offset * dir_inv_gap[a], 1.0)
+                # Turning towards the goal: follow the nearer table alone. A
+                # blend of two tables' costs can prefer a compromise that neither
+                # table would take, and such a compromise can be a loop heading
+                # the wrong way; a single table's walk has no such trap.
+                snapped = 0.0 if w < 0.5 else 1.0
+                w = w if aligned else snapped
+            else:
+                sector[k] = -1
+                blend[k] = 0
+                trim[k] = 0.0
+            scratch[plan_level + q] = level
+            scratch[plan_a + q] = a
+            scratch[plan_b + q] = b
+            scratch[plan_w + q] = w
+            # The counter counts down as the step uses it (at 0 it stays; free
+            # play keeps it at 0).
+            blend[k] = max(level - 1, 0)
+
+        # ---- future cost of each out-edge (FORMAT.md), the choice, the move
+        for k in range(b0, b1):
+            q = k - b0
+            level = scratch[plan_level + q]
+            # future[n, j, d] holds the per-target part of F^n_d (direction term
+            # and discounted value), so an edge needs two neighbouring loads. The
+            # least F is kept on the way (the first of equals wins).
+            i = _U(sprite[k])
+            e0 = _U(edge_offsets[i])
+            e1 = _U(edge_offsets[i + _U(1)])
+            best = e0
+            best_f = np.inf
+            a = _U(scratch[plan_a + q])
+            w = scratch[plan_w + q]
+            lv = _U(max(level, 0.0))
+            # Greedy: the choice table has the answer (choice_tables), unless the
+            # sprite's envelope has too many segments.
+            n_seg = choice_e[lv, i, a, CHOICE_SEGMENTS + 2] if level >= 0.0 else 1
+            if not draw and n_seg > 0:
+                if level < 0.0:
+                    best = _U(free_best[i])
                 else:
-                    t *= 0.9  # still turning: do not wind up
-                t = min(max(t, -width), width)
-                trim[k] = t
-                if t != 0.0:
-                    psi = phi + t
-                    if psi < 0.0:
-                        psi += _TWO_PI
-                    elif psi >= _TWO_PI:
-                        psi -= _TWO_PI
-                    a = dir_bin[min(int(psi * bin_scale), n_bins - 1)]
-                    for _ in range(n_dir):
-                        b = a + 1 if a + 1 < n_dir else 0
-                        if b == 0 or directions[b] > psi:
-                            break
-                        a = b
-                    offset = psi - directions[a]
-                    if offset < 0.0:
-                        offset += _TWO_PI
-                    w = min(offset * dir_inv_gap[a], 1.0)
-            if not aligned:
-                # Turning towards the goal: follow the nearer table alone. A blend
-                # of two tables' costs can prefer a compromise that neither table
-                # would take, and such a compromise can be a loop heading the
-                # wrong way; a single table's walk has no such trap.
-                w = 0.0 if w < 0.5 else 1.0
-        else:
-            sector[k] = -1
-            blend[k] = 0
-            trim[k] = 0.0
+                    seg = choice_e[lv, i, a, 4] if w >= choice_w[lv, i, a, 1] else (
+                        choice_e[lv, i, a, 3] if w >= choice_w[lv, i, a, 0]
+                        else choice_e[lv, i, a, 2])
+                    seg = choice_e[lv, i, a, 0] if w == 0.0 else seg
+                    seg = choice_e[lv, i, a, 1] if w == 1.0 else seg
+                    best = e0 + _U(seg)
+            elif level < 0.0:
+                for e in range(e0, e1):
+                    f = edge_cost[e] + free_future[_U(edge_target[e])]
+                    scratch[e - e0] = f
+                    better = f < best_f
+                    best = e if better else best
+                    best_f = f if better else best_f
+            else:
+                b = _U(scratch[plan_b + q])
+                wa = 1.0 - w
+                for e in range(e0, e1):
+                    j = _U(edge_target[e])
+                    f = edge_cost[e] + wa * future[lv, j, a] + w * future[lv, j, b]
+                    scratch[e - e0] = f
+                    better = f < best_f
+                    best = e if better else best
+                    best_f = f if better else best_f
+            if draw and e1 > e0 + _U(1):
+                n_out = e1 - e0
+                total = 0.0
+                for r in range(n_out):
+                    p = math.exp(-(scratch[r] - best_f) / sigma_t)
+                    scratch[r] = p
+                    total += p
+                x, u01 = _xorshift(rng[k])
+                rng[k] = x
+                target = u01 * total
+                acc = 0.0
+                for r in range(n_out):
+                    acc += scratch[r]
+                    if acc > target:
+                        best = e0 + r
+                        break
+            j = _U(edge_target[best])
+            sprite[k] = j
 
-        # ---- future cost of each out-edge (FORMAT.md), then the choice.
-        # future[n, j, d] holds the per-target part of F^n_d (direction term and
-        # discounted value), so an edge needs two neighbouring loads.
-        i = sprite[k]
-        e0 = edge_offsets[i]
-        n_out = edge_offsets[i + 1] - e0
-        if level < 0:
-            for q in range(n_out):
-                scratch[q] = edge_cost[e0 + q] + free_future[edge_target[e0 + q]]
-        else:
-            wa = 1.0 - w
-            for q in range(n_out):
-                j = edge_target[e0 + q]
-                scratch[q] = edge_cost[e0 + q] + wa * future[level, j, a] + w * future[level, j, b]
-        best = 0
-        best_f = scratch[0]
-        for q in range(1, n_out):
-            if scratch[q] < best_f:
-                best_f = scratch[q]
-                best = q
-        if sigma_t > 0.0 and n_out > 1:
-            total = 0.0
-            for q in range(n_out):
-                p = math.exp(-(scratch[q] - best_f) / sigma_t)
-                scratch[q] = p
-                total += p
-            x, r = _xorshift(rng[k])
-            rng[k] = x
-            target = r * total
-            acc = 0.0
-            for q in range(n_out):
-                acc += scratch[q]
-                if acc > target:
-                    best = q
-                    break
-        j = edge_target[e0 + best]
-        sprite[k] = j
-        if level > 0:
-            blend[k] = level - 1
-
-        # ---- move by the chosen sprite's velocity (scaled with the sprite's size)
-        sc = scale[k]
-        vu = velocity[j, 0] * sc
-        vv = velocity[j, 1] * sc
-        heading[k, 0] = keep * heading[k, 0] + (1.0 - keep) * vu
-        heading[k, 1] = keep * heading[k, 1] + (1.0 - keep) * vv
-        prev[k, 0] = pos[k, 0]
-        prev[k, 1] = pos[k, 1]
-        prev[k, 2] = pos[k, 2]
-        u = pu + vu
-        v = pv + vv
-        # Last-resort safety net; the wall steering should make this rare.
-        clamped = False
-        if not u >= lo_u:
-            u = lo_u
-            clamped = True
-        elif u > hi_u:
-            u = hi_u
-            clamped = True
-        if not v >= lo_v:
-            v = lo_v
-            clamped = True
-        elif v > hi_v:
-            v = hi_v
-            clamped = True
-        if clamped:
-            clamps[k] += 1
-        pos[k, 0] = u
-        if image:
-            pos[k, 1] = v
-        else:
-            pos[k, 2] = -v
+            # Move by the chosen sprite's velocity (scaled with the sprite's size).
+            pu = pos[k, 0]
+            pv = pos[k, 1] if image else -pos[k, 2]
+            sc = scale[k]
+            vu = velocity[j, 0] * sc
+            vv = velocity[j, 1] * sc
+            heading[k, 0] = keep * heading[k, 0] + (1.0 - keep) * vu
+            heading[k, 1] = keep * heading[k, 1] + (1.0 - keep) * vv
+            prev[k, 0] = pos[k, 0]
+            prev[k, 1] = pos[k, 1]
+            prev[k, 2] = pos[k, 2]
+            # Last-resort safety net; the wall steering should make this rare.
+            # (Written so that a NaN lands on the low wall.)
+            u = pu + vu
+            v = pv + vv
+            u_in = min(u, hi_u) if u >= lo_u else lo_u
+            v_in = min(v, hi_v) if v >= lo_v else lo_v
+            if u_in != u or v_in != v:
+                clamps[k] += 1
+            pos[k, 0] = u_in
+            if image:
+                pos[k, 1] = v_in
+            else:
+                pos[k, 2] = -v_in
 
 
 # ------------------------------------------------------------------------ drivers
 
 @njit(cache=True)
-def _max_degree(edge_offsets):
-    return max(np.max(np.diff(edge_offsets)), 1)
+def _scratch_size(edge_offsets):
+    """Length of a step's scratch row: the largest out-degree, then the plan."""
+    return max(np.max(np.diff(edge_offsets)), 1) + PLAN_ROWS * STEP_BLOCK
+
+
+@njit(cache=True)
+def _grid_serial(n, params, pos, heading, role, mode, flock_phase, grid, counts):
+    """The grid (and its strips) of sprites ``0..n-1`` on one thread (``counts``:
+    one row)."""
+    (cell_start, cell_of, items, grid_data, grid_flags, todo, strip_start, strip_data,
+     sprite_flags) = grid
+    grid_count(0, n, pos, role, mode, flock_phase, params, cell_of, sprite_flags, counts[0])
+    grid_offsets(counts, cell_start)
+    grid_scatter(0, n, cell_of, counts[0], items)
+    grid_gather(0, n, pos, heading, sprite_flags, params, items, grid_data, grid_flags)
+    if params[P_HAS_PRED] == 0.0:
+        strip_bases(cell_start, params, strip_start)
+        strip_build(0, strip_start.shape[0], cell_start, grid_data, params, strip_start,
+                    strip_data)
 
 
 @njit(cache=True)
@@ -760,48 +1092,61 @@ def run_steps_serial(first_step, steps, n, params, state, tables, obstacles, gri
     (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
      script_goal, clamps, trim, flock_goal, flock_phase) = state
     (velocity, edge_offsets, edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
-     free_future) = tables
-    cell_start, cell_of, items, grid_data, grid_flags = grid
-    scratch = np.empty(_max_degree(edge_offsets), np.float64)
+     free_future, choice_w, choice_e, free_best) = tables
+    (cell_start, cell_of, items, grid_data, grid_flags, todo, strip_start, strip_data,
+     sprite_flags) = grid
+    scratch = np.empty(_scratch_size(edge_offsets), np.float64)
     use_grid = params[P_USE_GRID] > 0.0
     counts = np.empty((1, int(params[P_GRID_GU]) * int(params[P_GRID_GV])), np.int32)
     for step in range(first_step, first_step + steps):
         if use_grid:
-            grid_count(0, n, pos, params, cell_of, counts[0])
-            grid_offsets(counts, cell_start)
-            grid_scatter(0, n, pos, heading, role, mode, flock_phase, params, cell_of,
-                         counts[0], items, grid_data, grid_flags)
+            _grid_serial(n, params, pos, heading, role, mode, flock_phase, grid, counts)
             flock_range(0, n, step, params, cell_start, items, grid_data, grid_flags,
-                        flock_goal)
+                        todo, strip_start, strip_data, flock_goal)
         step_range(0, n, params, pos, prev, sprite, goal, mode, blend, sector, rng, heading,
                    scale, script_goal, clamps, trim, velocity, edge_offsets,
                    edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
-                   free_future, obstacles, flock_goal, scratch)
+                   free_future, choice_w, choice_e, free_best, obstacles, flock_goal,
+                   scratch)
 
 
 @njit(cache=True, parallel=True)
 def _grid_parallel(n, params, pos, heading, role, mode, flock_phase, grid, counts):
-    cell_start, cell_of, items, grid_data, grid_flags = grid
+    (cell_start, cell_of, items, grid_data, grid_flags, todo, strip_start, strip_data,
+     sprite_flags) = grid
     n_chunks = counts.shape[0]
     chunk = (n + n_chunks - 1) // n_chunks
     for c in prange(n_chunks):
         start = np.int64(c) * chunk
-        grid_count(start, min(start + chunk, n), pos, params, cell_of, counts[c])
+        grid_count(start, min(start + chunk, n), pos, role, mode, flock_phase, params,
+                   cell_of, sprite_flags, counts[c])
     grid_offsets(counts, cell_start)
     for c in prange(n_chunks):
         start = np.int64(c) * chunk
-        grid_scatter(start, min(start + chunk, n), pos, heading, role, mode, flock_phase,
-                     params, cell_of, counts[c], items, grid_data, grid_flags)
+        grid_scatter(start, min(start + chunk, n), cell_of, counts[c], items)
+    for c in prange(n_chunks):
+        start = np.int64(c) * chunk
+        grid_gather(start, min(start + chunk, n), pos, heading, sprite_flags, params, items,
+                    grid_data, grid_flags)
+    if params[P_HAS_PRED] == 0.0:
+        strip_bases(cell_start, params, strip_start)
+        rows = strip_start.shape[0]
+        per = (rows + n_chunks - 1) // n_chunks
+        for c in prange(n_chunks):
+            y0 = np.int64(c) * per
+            strip_build(min(y0, rows), min(y0 + per, rows), cell_start, grid_data, params,
+                        strip_start, strip_data)
 
 
 @njit(cache=True, parallel=True)
 def _flock_parallel(step, n, n_chunks, params, grid, flock_goal):
-    cell_start, cell_of, items, grid_data, grid_flags = grid
+    (cell_start, cell_of, items, grid_data, grid_flags, todo, strip_start, strip_data,
+     sprite_flags) = grid
     chunk = (n + n_chunks - 1) // n_chunks
     for c in prange(n_chunks):
         start = np.int64(c) * chunk
         flock_range(start, min(start + chunk, n), step, params, cell_start, items,
-                    grid_data, grid_flags, flock_goal)
+                    grid_data, grid_flags, todo, strip_start, strip_data, flock_goal)
 
 
 @njit(cache=True, parallel=True)
@@ -809,7 +1154,7 @@ def _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch):
     (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
      script_goal, clamps, trim, flock_goal, flock_phase) = state
     (velocity, edge_offsets, edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
-     free_future) = tables
+     free_future, choice_w, choice_e, free_best) = tables
     chunk = (n + n_chunks - 1) // n_chunks
     # Contiguous chunks, each with its own scratch row. (Explicit int64: a prange
     # index is unsigned, and numba would unify it with int32 as a float.)
@@ -818,7 +1163,8 @@ def _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch):
         step_range(start, min(start + chunk, n), params, pos, prev, sprite, goal, mode,
                    blend, sector, rng, heading, scale, script_goal, clamps, trim,
                    velocity, edge_offsets, edge_target, edge_cost, directions, dir_bin,
-                   dir_inv_gap, future, free_future, obstacles, flock_goal, scratch[c])
+                   dir_inv_gap, future, free_future, choice_w, choice_e, free_best,
+                   obstacles, flock_goal, scratch[c])
 
 
 @njit(cache=True)
@@ -831,12 +1177,20 @@ def run_steps_parallel(first_step, steps, n, params, state, tables, obstacles, g
     # More chunks than threads balance the load (flocking costs vary), few enough
     # that the per-chunk call overhead stays negligible.
     n_chunks = min(64, max(n // 512, 1))
-    scratch = np.empty((n_chunks, _max_degree(tables[1])), np.float64)
+    scratch = np.empty((n_chunks, _scratch_size(tables[1])), np.float64)
     use_grid = params[P_USE_GRID] > 0.0
-    counts = np.empty((grid_chunks, int(params[P_GRID_GU]) * int(params[P_GRID_GV])),
+    # Each parallel loop wakes the other threads, which costs tens of
+    # microseconds (more when another process holds their cores): a smaller
+    # world's grid is built on this thread, in four loops fewer.
+    grid_threads = grid_chunks if n >= GRID_PARALLEL_MIN else 1
+    counts = np.empty((grid_threads, int(params[P_GRID_GU]) * int(params[P_GRID_GV])),
                       np.int32)
     for step in range(first_step, first_step + steps):
         if use_grid:
-            _grid_parallel(n, params, pos, heading, role, mode, flock_phase, grid, counts)
+            if grid_threads > 1:
+                _grid_parallel(n, params, pos, heading, role, mode, flock_phase, grid,
+                               counts)
+            else:
+                _grid_serial(n, params, pos, heading, role, mode, flock_phase, grid, counts)
             _flock_parallel(step, n, n_chunks, params, grid, flock_goal)
         _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch)

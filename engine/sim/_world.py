@@ -14,8 +14,10 @@ from . import _kernels as K
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
 
 # Below this many sprites the serial kernels win: starting a parallel loop costs
-# more than stepping a few thousand sprites on one core.
-PARALLEL_MIN_SPRITES = 2048
+# more than stepping a few thousand sprites on one core. (Measured on 2 cores,
+# flocking, steps alternating with other work: parallel took 2x the serial time at
+# 2,048 sprites, 1.2x at 4,096, 0.9x at 8,192 and 0.8x at 20,000.)
+PARALLEL_MIN_SPRITES = 8192
 # Grid cells per sprite at most (a huge tank with a tiny neighbour radius would
 # otherwise allocate cells that stay empty); cells then grow beyond the radius.
 _MAX_CELLS_PER_SPRITE = 2
@@ -156,9 +158,15 @@ class World:
         self._state = tuple(self._arrays[name] for name in _STATE_FIELDS)
         # Flocking grid (see _kernels.grid_scatter): cell offsets (sized in
         # _prepare); per sprite its cell; then in grid order the sprite ids, the
-        # snapshot (u, v, heading u, heading v) and flags.
+        # snapshot (rows u, v, heading u, heading v), flags, and the flocking
+        # pass's scratch; then the strips (_kernels.strip_bases: column
+        # offsets, and the snapshot copied, sized in _prepare); then per sprite
+        # its flags (role, flocking, phase).
         self._grid = (np.zeros(2, np.int32), np.zeros(capacity, np.int32),
-                      np.zeros(capacity, np.int32), np.zeros((capacity, 4), np.float32),
+                      np.zeros(capacity, np.int32),
+                      np.zeros((4, capacity + K.STRIP_COPY), np.float32),
+                      np.zeros(capacity, np.uint8), np.zeros(capacity, np.int32),
+                      np.zeros((1, 2), np.int32), np.zeros((4, 1), np.float32),
                       np.zeros(capacity, np.uint8))
         self._grid_cells = -1
 
@@ -762,6 +770,17 @@ class World:
         if total != self._grid_cells:
             self._grid = (np.zeros(total + 1, np.int32),) + self._grid[1:]
             self._grid_cells = total
+        # Strips: per grid row, the first slot of each column and the end.
+        if self._grid[6].shape != (cells[1], cells[0] + 1):
+            self._grid = (self._grid[:6] + (np.zeros((cells[1], cells[0] + 1), np.int32),)
+                          + self._grid[7:])
+        # A strip holds 2 * ring + 1 grid rows; zeros (finite) in the slack that
+        # the flocking blocks read past a strip's end.
+        strip_slots = ((2 * int(p[K.P_GRID_RING]) + 1) * self._capacity
+                       + K.STRIP_COPY * int(cells[1]) + K.FLOCK_LANES)
+        if not self._any_predator and self._grid[7].shape[1] < strip_slots:
+            self._grid = (self._grid[:7] + (np.zeros((4, strip_slots), np.float32),)
+                          + self._grid[8:])
 
     def step(self, steps: int = 1) -> None:
         """Advance every sprite by ``steps`` simulation steps (frames of the footage).
@@ -829,7 +848,8 @@ def _kernel_tables(bundle: Bundle) -> tuple:
     ``j`` only (FORMAT.md): ``direction_cost[d, j] + alpha * value_direction[d, 0, j]``
     for ``n = 0`` and ``alpha * value_direction[d, n-1, j]`` for ``n >= 1``;
     ``free_future[j] = alpha * value_free[j]``. With the direction last, the two
-    directions an interpolation needs sit side by side in memory.
+    directions an interpolation needs sit side by side in memory. Last come the
+    greedy choice's tables (``_kernels.choice_tables``).
     """
     alpha = np.float64(bundle.alpha)
     value = bundle.value_direction.astype(np.float64)               # (D, L, N)
@@ -846,17 +866,22 @@ def _kernel_tables(bundle: Bundle) -> tuple:
     dir_bin = np.searchsorted(directions.astype(np.float64), starts, side="right") - 1
     dir_bin[dir_bin < 0] = len(directions) - 1
     gap = np.diff(np.append(directions.astype(np.float64), directions[0] + 2 * np.pi))
+    edge_offsets = np.ascontiguousarray(bundle.edge_offsets, np.int64)
+    edge_target = np.ascontiguousarray(bundle.edge_target, np.int32)
+    edge_cost = np.ascontiguousarray(bundle.edge_cost, np.float32)
+    future = np.ascontiguousarray(future)
+    free_future = np.ascontiguousarray(alpha * bundle.value_free.astype(np.float64), np.float32)
     return (
         np.ascontiguousarray(bundle.velocity, np.float32),
-        np.ascontiguousarray(bundle.edge_offsets, np.int64),
-        np.ascontiguousarray(bundle.edge_target, np.int32),
-        np.ascontiguousarray(bundle.edge_cost, np.float32),
+        edge_offsets,
+        edge_target,
+        edge_cost,
         directions,
         dir_bin.astype(np.int32),
         (1.0 / gap).astype(np.float64),
         np.ascontiguousarray(future),
-        np.ascontiguousarray(alpha * bundle.value_free.astype(np.float64), np.float32),
-    )
+        free_future,
+    ) + K.choice_tables(edge_offsets, edge_target, edge_cost, future, free_future)
 
 
 def _nonnegative(name, value) -> float:

@@ -144,3 +144,62 @@ def test_coincident_sprites_separate(bundle):
     world.add(10, position=(0.0, 0.0, 0.0), sprite=3, controller="flock")
     world.step(60)
     assert pdist(world.position[:, :2]).min() > 1.0
+
+
+def test_wide_separation_still_matches_brute_force(bundle):
+    """A separation radius beyond the neighbour radius: the search reaches two
+    grid rows each way (each strip holds five rows), and sprites outside the
+    neighbour radius still push."""
+    world = World(bundle, seed=4, bounds=((-500, -300, -1), (500, 300, 1)))
+    f = world.flocking
+    world.set_flocking(every=1, separation_radius=1.7 * f.neighbour_radius)
+    world.add(300, controller="flock")
+    world.step(20)
+    position, heading = world.position.copy(), world.heading.copy()
+    world.step()
+    flocks = world.controller == 3
+    expected = _reference_flock(position[:, :2].astype(np.float64),
+                                heading.astype(np.float64), world.role, flocks,
+                                world.flocking)
+    assert np.abs(expected).max() > 0.5
+    assert np.allclose(world.flock_goal, expected, atol=2e-3, rtol=2e-3)
+
+
+@pytest.mark.parametrize("predators", [0, 3])
+def test_serial_and_parallel_flocking_agree_exactly(bundle, predators):
+    """Flocking with sprites added on the way (the grid and its strips grow), in a
+    world large enough that the parallel driver builds the grid in parallel too
+    (engine.sim._kernels.GRID_PARALLEL_MIN), gives the same bits on one thread as
+    on all: without predators (strips, SIMD sums) and with (grid rows)."""
+    from engine.sim import _kernels
+
+    worlds = []
+    for parallel in (False, True):
+        world = World(bundle, seed=12, bounds=((-3000, -2000, -1), (3000, 2000, 1)))
+        world.parallel = parallel
+        world.add(1500, controller="flock")
+        world.step(10)
+        world.add(_kernels.GRID_PARALLEL_MIN, controller="flock")
+        world.add(100, controller="free")  # neighbours that do not flock
+        world.set_role(np.arange(predators), "predator")
+        world.step(10)
+        worlds.append(world)
+    serial, parallel = worlds
+    for name in ("position", "sprite", "heading", "goal", "flock_goal", "blend", "sector"):
+        assert np.array_equal(getattr(serial, name), getattr(parallel, name)), name
+
+
+def test_ground_plane_flocking_matches_brute_force(ground_bundle):
+    """On the ground plane the motion-plane v is world -z: the grid, its strips
+    and the sums work in (x, -z)."""
+    world = World(ground_bundle, seed=3, bounds=((-500, 0, -300), (500, 10, 300)))
+    world.set_flocking(every=1)
+    world.add(400, controller="flock")
+    world.step(30)
+    plane, heading = world.to_plane(world.position), world.heading.copy()
+    world.step()
+    flocks = world.controller == 3
+    expected = _reference_flock(plane, heading.astype(np.float64), world.role, flocks,
+                                world.flocking)
+    assert np.abs(expected).max() > 0.5
+    assert np.allclose(world.flock_goal, expected, atol=2e-3, rtol=2e-3)

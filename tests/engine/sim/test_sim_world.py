@@ -272,3 +272,46 @@ def test_ground_plane_moves_in_x_and_minus_z(ground_bundle):
     assert np.allclose(world.position[0], [v[0], 0.0, -v[1]], atol=1e-5)
     world.step(59)
     assert world.position[0, 2] < -40 and abs(world.position[0, 1]) == 0.0
+
+
+def test_choice_tables_give_the_cheapest_edge(bundle, odd_directions_bundle):
+    """The greedy choice decided ahead (engine.sim._kernels.choice_tables) is the
+    cheapest out-edge at any weight between two direction tables, the first of
+    equals at w = 0 and w = 1, and the cheapest in free play."""
+    from engine.sim import _kernels as K
+    from engine.sim._world import _kernel_tables
+
+    rng = np.random.default_rng(3)
+    for b in (bundle, odd_directions_bundle):
+        (_, offsets, target, cost, directions, _, _, future, free_future, choice_w,
+         choice_e, free_best) = _kernel_tables(b)
+        n_levels, n_sprites, n_dir = future.shape
+        checked = 0
+        for _ in range(3000):
+            level, i, a = rng.integers(n_levels), rng.integers(n_sprites), rng.integers(n_dir)
+            bb = (a + 1) % n_dir
+            e0, e1 = offsets[i], offsets[i + 1]
+            j = target[e0:e1]
+            w = float(rng.choice([0.0, 1.0, rng.random()]))
+            f = (cost[e0:e1].astype(float) + (1 - w) * future[level, j, a]
+                 + w * future[level, j, bb])
+            n_seg = choice_e[level, i, a, K.CHOICE_SEGMENTS + 2]
+            if n_seg == 0:
+                continue  # the step compares the edges itself
+            if w == 0.0:
+                seg = choice_e[level, i, a, 0]
+            elif w == 1.0:
+                seg = choice_e[level, i, a, 1]
+            else:
+                ends = choice_w[level, i, a]
+                seg = choice_e[level, i, a, 2 + int((w >= ends).sum())]
+            if w in (0.0, 1.0):
+                assert seg == int(np.argmin(f))  # exactly the first of the cheapest
+            else:
+                assert f[seg] <= f.min() + 1e-6 * (1 + abs(f.min()))
+            checked += 1
+        assert checked > 2500
+        free = cost.astype(np.float32) + free_future[target]
+        for i in range(n_sprites):
+            e0, e1 = offsets[i], offsets[i + 1]
+            assert free_best[i] == e0 + int(np.argmin(free[e0:e1]))

@@ -3,9 +3,9 @@ mouse state, and a frame loop (see :class:`Window`); :class:`Player`, the demo t
 behind ``vsprite play`` and ``vsprite render``."""
 
 from ._framing import WATER, background_for, camera_for
-from ._player import CONTROLS, Player, school_scale, school_settings, tank_for
+from ._player import CONTROLS, Player, school_scale, school_settings
 from ._window import NoDisplayError, Window, display_available
 
 __all__ = ["Window", "NoDisplayError", "display_available", "Player", "CONTROLS",
            "camera_for", "background_for", "WATER",
-           "tank_for", "school_scale", "school_settings"]
+           "school_scale", "school_settings"]

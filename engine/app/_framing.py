@@ -19,8 +19,8 @@ def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
     """A camera that shows the whole tank of ``world`` in a ``size`` viewport.
 
     Side-view footage with a background plate gets :func:`~engine.render.plate_camera`
-    when the tank's front face is the plate (as in :class:`~engine.World`'s default
-    tank): sprites then line up with the footage's background. Otherwise the camera
+    when the tank's front face is the plate (:class:`~engine.World`'s default tank):
+    sprites then line up with the footage's background. Otherwise the camera
     frames the tank box, looking straight in for a side view and down onto the
     floor for ground-plane footage.
     """

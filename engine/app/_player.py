@@ -31,19 +31,6 @@ _KEY_SCRIPT = (("right",), ("right", "up"), ("up",), ("left", "up"), ("left",),
                ("left", "down"), ("down",), ("right", "down"), ())
 
 
-def tank_for(bundle):
-    """The tank ``(lo, hi)`` to swim in: for side-view footage with a background plate,
-    the plate is the tank's front face (one world unit per plate pixel at ``z = 0``)
-    and the tank reaches half the plate's height behind it, so every sprite stays in
-    view of :func:`camera_for` and lines up with the footage; otherwise ``None``
-    (the world's default tank)."""
-    plate = bundle.background
-    if plate is None or bundle.meta.get("plane", "image") != "image":
-        return None
-    h, w = plate.shape[:2]
-    return (-w / 2, -h / 2, -h / 2), (w / 2, h / 2, 0.0)
-
-
 def school_settings(body: float) -> FlockSettings:
     """Flocking that forms one coherent school of fish ``body`` units long: wider
     neighbourhoods, closer spacing and stronger alignment than the defaults
@@ -98,7 +85,7 @@ class Player:
             raise VspriteError(f"--count must be at least 1, got {count}")
         self.bundle = bundle
         self.size = (int(size[0]), int(size[1]))
-        self.world = World(bundle, bounds=tank_for(bundle), seed=seed, temperature=temperature)
+        self.world = World(bundle, seed=seed, temperature=temperature)
         scale = school_scale(self.world, count)
         self.world.add(count, controller=control, scale=scale)
         self.world.set_flocking(school_settings(self.world.body_size * scale))

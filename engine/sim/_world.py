@@ -56,9 +56,10 @@ class World:
         A loaded sprite bundle (:func:`engine.load_bundle`).
     bounds : (lo, hi), optional
         The tank, two world points (x, y, z). Default: the background plate's size
-        in world units, centred on the origin, half as deep as it is high; without
-        a plate, 16:9 and at least 9 billboards high, or four turning distances
-        (a creature needs room to turn).
+        in world units, centred on the origin, with the plate as its front face
+        (z = 0) and half as deep as it is high behind it; without a plate, 16:9 and
+        at least 9 billboards high, or four turning distances (a creature needs
+        room to turn), centred on the origin.
     seed : int
         Seeds every sprite's random state (and default spawn positions): the same
         seed and the same calls give the same trajectories.
@@ -297,6 +298,11 @@ class World:
             width = 16 / 9 * height
         depth = height / 2
         if self.plane == "image":
+            if bg is not None:
+                # The plate is the tank's front face (z = 0, one world unit per plate
+                # pixel, as in the footage); the tank reaches back from it, so a
+                # camera lined up with the plate (engine.camera_for) sees all of it.
+                return (-width / 2, -height / 2, -depth), (width / 2, height / 2, 0.0)
             return (-width / 2, -height / 2, -depth / 2), (width / 2, height / 2, depth / 2)
         # A floor: x across, z into the picture, a little headroom in y.
         return (-width / 2, 0.0, -height / 2), (width / 2, depth / 2, height / 2)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import engine
-from engine.app import Player, camera_for, school_scale, school_settings, tank_for
+from engine.app import Player, camera_for, school_scale, school_settings
 
 
 @pytest.fixture(scope="module")
@@ -14,7 +14,7 @@ def fish():
 
 def test_the_plate_camera_lines_world_units_up_with_plate_pixels(fish):
     h, w = fish.background.shape[:2]
-    world = engine.World(fish, bounds=tank_for(fish))
+    world = engine.World(fish)
     camera = camera_for(world, size=(w * 2, h * 2))
     # A point on the front face lands where that plate pixel is drawn (cover fit, x2).
     for x, y in [(0, 0), (-w / 2, h / 2), (w / 4, -h / 3)]:
@@ -63,7 +63,7 @@ def test_scripted_mouse_pointer_stays_in_the_tank_and_the_fish_follows_it(fish):
 
 
 def test_a_big_school_is_scaled_down_and_swims_as_one(fish):
-    world = engine.World(fish, bounds=tank_for(fish), seed=0)
+    world = engine.World(fish, seed=0)
     small = school_scale(world, 200)
     assert school_scale(world, 1) == 1.0 and small < 0.5
     world.add(200, controller="flock", scale=small)

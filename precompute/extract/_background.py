@@ -84,19 +84,19 @@ def load_background_image(spec: BackgroundSpec, size) -> np.ndarray:
 def median_plate(samples: np.ndarray) -> np.ndarray:
     """Per-pixel temporal median of ``(S, H, W, 3)`` uint8 samples, as float32.
 
-    Works in bands of rows so the temporary copy stays small.
+    A compiled kernel (:func:`~._kernels.median_u8`, exact) on two bands of rows
+    at a time: it releases the GIL, so the bands run on two cores.
     """
     from concurrent.futures import ThreadPoolExecutor
 
+    from ._kernels import median_u8
+
     S, H, W, _ = samples.shape
     out = np.empty((H, W, 3), np.float32)
-    band = max(1, (8 << 20) // max(1, S * W * 3))
-
-    def work(y):  # numpy's partition releases the GIL: two bands at a time
-        out[y:y + band] = np.median(samples[:, y:y + band], axis=0)
-
+    bounds = np.linspace(0, H, 9).astype(int)
     with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(work, range(0, H, band)))
+        list(pool.map(lambda k: median_u8(samples, bounds[k], bounds[k + 1], out),
+                      range(len(bounds) - 1)))
     return out
 
 

@@ -6,10 +6,18 @@ Two passes over the footage, both streamed:
    background plate, the noise level of the frame-to-background distance and
    so the automatic threshold, and the creatures' typical size, which fixes the
    reference area (depth 1), the horizon for ``--plane ground`` and the tile
-   scale. Only the subsample is converted to RGB; the other frames are decoded
-   and dropped, which costs little.
-2. **Extraction** of every frame (decoding runs ahead in a thread): threshold,
-   crops, morphology, blobs, tracking, runs, tiles.
+   scale. Videos decode only keyframes, or only the reference frames when
+   keyframes are rare (see ``Footage.sample``), on FFmpeg frame threads; the
+   medians and the calibration blobs run on two threads (compiled kernels that
+   release the GIL).
+2. **Extraction** of every frame: decoding runs ahead in a thread (FFmpeg frame
+   threads, so it also fills the time this thread waits), this thread does the
+   coarse threshold, crops, morphology, blobs, tracking, runs, tiles.
+
+Where the time goes at 1280x720 (2 cores): H.264 decoding is about two thirds
+of the CPU time (the per-frame pass decodes every frame, the calibration about
+half of them again when keyframes are rare); the compiled segmentation kernels
+take about 3 ms per frame.
 
 Memory holds the subsample, the plate, a few dozen cut-outs per live track and
 the finished tiles (in slabs, see ``TileStore``); it does not grow with the
@@ -34,6 +42,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -59,6 +68,10 @@ _GAIN_STEP = 16
 _COARSE = 2
 #: Running median: background levels moved per frame towards the footage.
 RUNNING_STEP = 0.5
+#: Python's thread switch interval (s) during the per-frame pass.
+_SWITCH_INTERVAL = 0.0005
+#: Frames decoded ahead of the per-frame pass (16 measured no faster at 720p).
+_PREFETCH = 4
 
 
 @dataclass
@@ -192,14 +205,10 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
 
     # --- pass 1: calibration on a subsample --------------------------------------
     clock = time.perf_counter()
-    sampled = footage.sample(samples)
-    n = len(sampled)
+    _, stack = footage.sample(samples)
+    n = len(stack)
     if n == 0:
         raise VspriteError(f"{path}: video has no frames")
-    stack = np.empty((n, H, W, 3), np.uint8)
-    for k, (_, rgb) in enumerate(sampled):
-        stack[k] = rgb
-    del sampled
     if spec.kind == "image":
         plate = load_background_image(spec, (W, H)).astype(np.float32)
     elif spec.kind == "key":
@@ -217,14 +226,11 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     gains = np.array([gain_of(f) for f in stack], np.float32)
     # The local noise level, at half resolution (it is smoothed anyway).
     half_map = np.empty(((H + 1) // 2, (W + 1) // 2), np.float32)
-    half_stack = np.ascontiguousarray(stack[:, ::2, ::2])
-    half_plate = np.ascontiguousarray(plate[::2, ::2])
-    mid = half_map.shape[0] // 2
+    bands = np.linspace(0, half_map.shape[0], 5).astype(int)
     with ThreadPoolExecutor(max_workers=2) as pool:  # the kernel releases the GIL
-        list(pool.map(lambda rows: median_distance(half_stack[:, rows], half_plate[rows],
-                                                   gains, half_map[rows]),
-                      (slice(0, mid), slice(mid, None))))
-    del half_stack, half_plate
+        list(pool.map(lambda k: median_distance(stack, plate, gains, 2, bands[k],
+                                                bands[k + 1], half_map),
+                      range(len(bands) - 1)))
     noise_map = np.repeat(np.repeat(half_map, 2, axis=0), 2, axis=1)[:H, :W]
     del half_map
     noise = float(np.median(noise_map))
@@ -245,32 +251,37 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     coarse = dict(min_cell_count=max(1, round(MIN_CELL_COUNT * (BLOCK // _COARSE) ** 2
                                               / BLOCK ** 2)),
                   cell_samples=(BLOCK // _COARSE) ** 2)
-    current = {}
-
-    def window_static(x0, y0, x1, y1):
-        out = np.empty((y1 - y0, x1 - x0), np.bool_)
-        foreground_window(current["rgb"], current["plate"], np.float32(current["gain"]), tau2,
-                          x0, y0, x1, y1, out)
-        return out
 
     def window_full(x0, y0, x1, y1):
         return mask[y0:y1, x0:x1] != 0
 
-    def blobs_static(rgb, plate_now, g):
-        current.update(rgb=rgb, plate=plate_now, gain=g)
-        foreground_coarse(rgb, plate_now, np.float32(g), tau2, BLOCK, _COARSE, counts)
-        return find_blobs(rgb, counts, window_static, min_area, feather, plate_now, g, tau,
+    # The coarse test reads the plate and threshold at the tested pixels only.
+    off = _COARSE // 2
+    plate_coarse = np.ascontiguousarray(plate[off::_COARSE, off::_COARSE])
+    tau2_coarse = np.ascontiguousarray(tau2[off::_COARSE, off::_COARSE])
+
+    def blobs_static(rgb, g, cell_counts):
+        g32 = np.float32(g)
+
+        def window(x0, y0, x1, y1):
+            out = np.empty((y1 - y0, x1 - x0), np.bool_)
+            foreground_window(rgb, plate, g32, tau2, x0, y0, x1, y1, out)
+            return out
+
+        foreground_coarse(rgb, plate_coarse, g32, tau2_coarse, BLOCK, _COARSE, cell_counts)
+        return find_blobs(rgb, cell_counts, window, min_area, feather, plate, g, tau,
                           max_blobs=objects, **coarse)
 
-    cal = []
-    for f, g in zip(stack, gains):
-        for b in blobs_static(f, plate, float(g)):
-            if not b.border:
-                cal.append((b.area, b.bottom, b.radius))
-    del stack
+    # The calibration frames two at a time: the kernels release the GIL.
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        found = list(pool.map(lambda k: blobs_static(stack[k], float(gains[k]),
+                                                     np.zeros_like(counts)), range(n)))
+    cal = [(b.area, b.bottom, b.radius) for blobs in found for b in blobs if not b.border]
+    del found, stack
     cal = np.array(cal, np.float64).reshape(-1, 3)
     geometry = Geometry(W, H, plane=plane, focal=(W / 2.0) / math.tan(math.radians(fov) / 2))
-    model = DepthModel(cue=depth_cue, area_ref=float(np.median(cal[:, 0])) if len(cal) else 1.0)
+    model = DepthModel(cue=depth_cue,
+                       area_ref=float(np.median(cal[:, 0])) if len(cal) else 1.0)
     if depth_cue in ("row", "fused"):
         model.horizon, model.row_ref = _fit_horizon(cal, horizon, H, path)
     tile_scale = None
@@ -292,16 +303,27 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     running = spec.kind == "running"
     live_plate = plate.copy() if running else plate
     step = np.float32(RUNNING_STEP)
-    frames = footage.frames(prefetch=4)
-    for index, rgb in _progress(frames, footage.frame_count, "extracting", progress):
-        if running:
-            foreground_running(rgb, live_plate, tau2, step, BLOCK, mask, counts)
-            blobs = find_blobs(rgb, counts, window_full, min_area, feather, live_plate, 1.0,
-                               tau, max_blobs=objects)
-        else:
-            blobs = blobs_static(rgb, plate, gain_of(rgb))
-        tracker.update(index, blobs)
-        stats.frames_read += 1
+    frames = footage.frames(prefetch=_PREFETCH)
+    # The decoding thread needs the GIL for a moment between FFmpeg calls; with
+    # the default 5 ms switch interval it can wait that long each time this
+    # thread runs Python code, which starves the decoder.
+    switch_interval = sys.getswitchinterval()
+    sys.setswitchinterval(min(switch_interval, _SWITCH_INTERVAL))
+    try:
+        for index, rgb in _progress(frames, footage.frame_count, "extracting", progress):
+            if running:
+                foreground_running(rgb, live_plate, tau2, step, BLOCK, mask, counts)
+                blobs = find_blobs(rgb, counts, window_full, min_area, feather, live_plate, 1.0,
+                                   tau, max_blobs=objects)
+            else:
+                blobs = blobs_static(rgb, gain_of(rgb), counts)
+            tracker.update(index, blobs)
+            stats.frames_read += 1
+    finally:
+        sys.setswitchinterval(switch_interval)
+        close = getattr(frames, "close", None)
+        if close is not None:
+            close()
     tracker.close()
     stats.calibration_seconds = calibration_seconds
     stats.extraction_seconds = time.perf_counter() - clock

@@ -1,12 +1,16 @@
-"""Compiled per-pixel kernels of extraction (numba, cached on disk).
+"""Compiled per-pixel kernels of extraction (numba, cached on disk, GIL released).
 
 The full-frame work per frame is one pass over every other pixel of every other
 row: the squared colour distance to the background, the threshold, and a count
 of foreground samples per ``block x block`` cell. Only the cells that fill up
 get a full-resolution mask (:func:`foreground_window`), and only those crops see
-morphology, so the cost follows the creatures, not the frame size. The running
-median background visits every pixel anyway (it updates the plate), so it makes
-the full mask in the same pass.
+morphology (:mod:`._matte_kernels`), so the cost follows the creatures, not the
+frame size. The running median background visits every pixel anyway (it
+updates the plate), so it makes the full mask in the same pass.
+
+Calibration: the per-pixel medians of the sampled frames (:func:`median_u8`,
+:func:`median_distance`) by bitwise selection, which vectorises over rows.
+Tiles: :func:`render_tiles` resamples the cut-outs.
 """
 
 from __future__ import annotations
@@ -19,33 +23,43 @@ from numba import njit
 def foreground_coarse(frame, background, gain, tau2, block, step, counts):
     """Count foreground samples per cell, testing every ``step``-th pixel and row.
 
-    A pixel is foreground when ``|frame - gain * background|^2 > tau2[y, x]``.
+    A sample is foreground when ``|frame - gain * background|^2 > tau2``.
 
     Parameters
     ----------
     frame : (H, W, 3) uint8
-    background : (H, W, 3) float32
+    background : (ceil(H/step), ceil(W/step), 3) float32
+        The background at the tested pixels only (``plate[off::step, off::step]``
+        with ``off = step // 2``, contiguous): a quarter of the memory traffic
+        of the full plate for ``step = 2``.
     gain : float
         Global lighting gain of this frame relative to the background.
-    tau2 : (H, W) float32
-        Squared colour-distance threshold per pixel.
+    tau2 : (ceil(H/step), ceil(W/step)) float32
+        Squared colour-distance threshold at the tested pixels.
     block : int
-        Cell size of ``counts``.
+        Cell size of ``counts`` (full-resolution pixels).
     step : int
         Test pixels ``step // 2 + k * step`` in both directions.
     counts : (ceil(H/block), ceil(W/block)) int32, out
         Foreground samples per cell.
     """
-    H, W = tau2.shape
+    gh, gw = tau2.shape
+    H, W = frame.shape[0], frame.shape[1]
     counts[:] = 0
     off = step // 2
-    for y in range(off, H, step):
+    for i in range(gh):
+        y = off + i * step
+        if y >= H:
+            break
         by = y // block
-        for x in range(off, W, step):
-            d0 = np.float32(frame[y, x, 0]) - gain * background[y, x, 0]
-            d1 = np.float32(frame[y, x, 1]) - gain * background[y, x, 1]
-            d2 = np.float32(frame[y, x, 2]) - gain * background[y, x, 2]
-            if d0 * d0 + d1 * d1 + d2 * d2 > tau2[y, x]:
+        for j in range(gw):
+            x = off + j * step
+            if x >= W:
+                break
+            d0 = np.float32(frame[y, x, 0]) - gain * background[i, j, 0]
+            d1 = np.float32(frame[y, x, 1]) - gain * background[i, j, 1]
+            d2 = np.float32(frame[y, x, 2]) - gain * background[i, j, 2]
+            if d0 * d0 + d1 * d1 + d2 * d2 > tau2[i, j]:
                 counts[by, x // block] += 1
 
 
@@ -132,64 +146,141 @@ def foreground_running(frame, background, tau2, step, block, mask, counts):
 
 
 @njit(cache=True, nogil=True)
-def window_distance(frame, background, gain, x0, y0, x1, y1, out):
-    """Colour distance ``|frame - gain * background|`` over a window, into ``out``."""
-    for y in range(y0, y1):
-        for x in range(x0, x1):
-            acc = np.float32(0.0)
-            for c in range(3):
-                d = np.float32(frame[y, x, c]) - gain * background[y, x, c]
-                acc += d * d
-            out[y - y0, x - x0] = np.sqrt(acc)
-
-
-@njit(cache=True, nogil=True)
-def median_distance(frames, background, gains, out):
-    """Per-pixel median over ``(S, H, W, 3)`` samples of ``|frame - gain * background|``.
+def median_distance(frames, background, gains, step, i0, i1, out):
+    """Per-pixel median over samples of ``|frame - gain * background|``, on a
+    sparse grid: ``out[i, j]`` is the median at frame pixel ``(i * step, j * step)``,
+    for rows ``i0 <= i < i1``.
 
     The local noise level: a creature covers any one pixel in a minority of the
     samples, so it does not move the median.
+
+    Parameters
+    ----------
+    frames : (S, H, W, 3) uint8
+    background : (H, W, 3) float32
+    gains : (S,) float32
+        Lighting gain of each sample.
+    step : int
+    i0, i1 : int
+        Rows of ``out`` to fill.
+    out : (ceil(H / step), ceil(W / step)) float32
+
+    The median (of the squared distances, then the root; the mean of the middle
+    two for an even count, as ``np.median``) is found bit by bit, as in
+    :func:`median_u8`: non-negative float32 values order like their bit
+    patterns as int32, so the counts over whole rows vectorise.
     """
-    S, h, w, _ = frames.shape
-    buf = np.empty(S, np.float32)
-    for y in range(h):
-        for x in range(w):
-            for i in range(S):
-                g = gains[i]
+    S = frames.shape[0]
+    gw = out.shape[1]
+    lo_k = (S - 1) // 2
+    hi_k = S // 2
+    d2 = np.empty((S, gw), np.float32)
+    bits = d2.view(np.int32)
+    cand = np.empty(gw, np.int32)
+    below = np.empty(gw, np.int32)
+    middle = np.empty(gw, np.float32)
+    for i in range(i0, i1):
+        y = i * step
+        for s in range(S):
+            g = gains[s]
+            for j in range(gw):
+                x = j * step
                 acc = np.float32(0.0)
                 for c in range(3):
-                    d = np.float32(frames[i, y, x, c]) - g * background[y, x, c]
+                    d = np.float32(frames[s, y, x, c]) - g * background[y, x, c]
                     acc += d * d
-                buf[i] = acc
-            out[y, x] = np.sqrt(np.median(buf))
+                d2[s, j] = acc
+        for k in (lo_k, hi_k):
+            cand[:] = 0
+            for bit in range(30, -1, -1):
+                b = np.int32(1 << bit)
+                below[:] = 0
+                for s in range(S):
+                    for j in range(gw):
+                        below[j] += bits[s, j] < (cand[j] | b)
+                for j in range(gw):
+                    if below[j] <= k:
+                        cand[j] |= b
+            value = cand.view(np.float32)
+            if k == lo_k:
+                middle[:] = value
+            else:
+                for j in range(gw):
+                    middle[j] = np.float32(0.5) * (middle[j] + value[j])
+            if lo_k == hi_k:
+                break
+        for j in range(gw):
+            out[i, j] = np.sqrt(middle[j])
 
 
 @njit(cache=True, nogil=True)
-def _sat_box(sat, base, h, w, c, xa, ya, xb, yb):
-    """Integral of channel ``c`` over the box ``[xa, xb] x [ya, yb]`` (pixel units,
-    pixel ``i`` spans ``[i - 0.5, i + 0.5]``) from a summed-area table; the table
-    is interpolated bilinearly, which is exact for a piecewise-constant image."""
-    total = 0.0
+def median_u8(stack, y0, y1, out):
+    """Per-pixel, per-channel median of ``(S, H, W, C)`` uint8 samples, rows
+    ``[y0, y1)``, into ``out`` (H, W, C) float32 (as ``np.median(stack, axis=0)``).
+
+    The k-th smallest of uint8 values, found bit by bit from the top: the largest
+    ``v`` with at most ``k`` samples below ``v``. Each of the 8 rounds counts over
+    whole rows, which vectorises, so this is ~10x faster than sorting per pixel.
+    """
+    S, H, W, C = stack.shape
+    n = W * C
+    lo_k = (S - 1) // 2
+    hi_k = S // 2
+    cand = np.empty(n, np.uint8)
+    below = np.empty(n, np.int32)
+    for y in range(y0, y1):
+        o = out[y].reshape(n)
+        for k in (lo_k, hi_k):
+            cand[:] = 0
+            for bit in range(7, -1, -1):
+                b = np.uint8(1 << bit)
+                below[:] = 0
+                for s in range(S):
+                    row = stack[s, y].reshape(n)
+                    for i in range(n):
+                        below[i] += row[i] < (cand[i] | b)
+                for i in range(n):
+                    if below[i] <= k:
+                        cand[i] |= b
+            if k == lo_k:
+                for i in range(n):
+                    o[i] = cand[i]
+            else:
+                for i in range(n):
+                    o[i] = np.float32(0.5) * (o[i] + np.float32(cand[i]))
+            if lo_k == hi_k:
+                break
+
+
+@njit(cache=True, nogil=True)
+def _sat_box4(sat, h, w, xa, ya, xb, yb, total):
+    """Integral of each of the 4 channels over the box ``[xa, xb] x [ya, yb]``
+    (pixel units, pixel ``i`` spans ``[i - 0.5, i + 0.5]``) into ``total``, from
+    a summed-area table (entry ``(i, j)`` sums pixels ``[0, i) x [0, j)``, rows of
+    ``(w + 1) * 4``). The table is interpolated bilinearly, which is exact for a
+    piecewise-constant image."""
+    stride = (w + 1) * 4
+    for c in range(4):
+        total[c] = 0.0
     for corner in range(4):
         x = xb if corner & 1 else xa
         y = yb if corner & 2 else ya
         sign = 1.0 if (corner == 0 or corner == 3) else -1.0
-        # SAT entry (i, j) = sum of pixels [0, i) x [0, j); continuous coordinate
-        # t maps to table position t + 0.5.
+        # Continuous coordinate t maps to table position t + 0.5.
         tx = min(max(x + 0.5, 0.0), float(w))
         ty = min(max(y + 0.5, 0.0), float(h))
         ix = min(int(tx), w - 1)
         iy = min(int(ty), h - 1)
         fx = tx - ix
         fy = ty - iy
-        stride = (w + 1) * 4
-        p00 = sat[base + iy * stride + ix * 4 + c]
-        p01 = sat[base + iy * stride + (ix + 1) * 4 + c]
-        p10 = sat[base + (iy + 1) * stride + ix * 4 + c]
-        p11 = sat[base + (iy + 1) * stride + (ix + 1) * 4 + c]
-        v = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
-        total += sign * v
-    return total
+        q00 = iy * stride + ix * 4
+        q01 = q00 + 4
+        q10 = q00 + stride
+        q11 = q10 + 4
+        for c in range(4):
+            v = (sat[q00 + c] * (1 - fx) + sat[q01 + c] * fx) * (1 - fy) \
+                + (sat[q10 + c] * (1 - fx) + sat[q11 + c] * fx) * fy
+            total[c] += sign * v
 
 
 @njit(cache=True, nogil=True)
@@ -221,6 +312,14 @@ def render_tiles(pixels, offsets, shapes, origins, centroids, scales, tile, out)
     """
     n = offsets.shape[0]
     half = tile / 2.0
+    # One table for the whole batch, as large as the largest crop's (the
+    # entries are integers, exact in float64, so the order of the sums does
+    # not matter).
+    largest = 0
+    for i in range(n):
+        largest = max(largest, (shapes[i, 0] + 1) * (shapes[i, 1] + 1) * 4)
+    sat = np.empty(largest, np.float64)
+    running = np.empty(4, np.float64)
     for i in range(n):
         h = shapes[i, 0]
         w = shapes[i, 1]
@@ -229,17 +328,20 @@ def render_tiles(pixels, offsets, shapes, origins, centroids, scales, tile, out)
         cx = centroids[i, 0] - origins[i, 0]
         cy = centroids[i, 1] - origins[i, 1]
         if scales[i] < 1.0:
-            sat = np.zeros((h + 1) * (w + 1) * 4, np.float64)
             stride = (w + 1) * 4
+            sat[:stride] = 0.0
             for y in range(h):
+                row = (y + 1) * stride
+                for c in range(4):
+                    sat[row + c] = 0.0
+                    running[c] = 0.0
                 for x in range(w):
                     for c in range(4):
-                        sat[(y + 1) * stride + (x + 1) * 4 + c] = (
-                            pixels[base + (y * w + x) * 4 + c]
-                            + sat[y * stride + (x + 1) * 4 + c]
-                            + sat[(y + 1) * stride + x * 4 + c]
-                            - sat[y * stride + x * 4 + c])
+                        running[c] += pixels[base + (y * w + x) * 4 + c]
+                        sat[row + (x + 1) * 4 + c] = sat[row - stride + (x + 1) * 4 + c] \
+                            + running[c]
             area = inv * inv
+            total = np.empty(4, np.float64)
             for ty in range(tile):
                 ya = cy + (ty - half) * inv
                 yb = ya + inv
@@ -251,8 +353,9 @@ def render_tiles(pixels, offsets, shapes, origins, centroids, scales, tile, out)
                 for tx in range(tile):
                     xa = cx + (tx - half) * inv
                     xb = xa + inv
+                    _sat_box4(sat, h, w, xa, ya, xb, yb, total)
                     for c in range(4):
-                        v = _sat_box(sat, 0, h, w, c, xa, ya, xb, yb) / area
+                        v = total[c] / area
                         out[i, ty, tx, c] = min(255, max(0, int(v + 0.5)))
             continue
         for ty in range(tile):

@@ -1,26 +1,28 @@
 """From a thresholded frame to blobs: morphology and components on small crops.
 
-The full-frame kernel leaves a foreground mask and a per-cell count of
-foreground pixels. Cells with enough foreground (isolated noise pixels never
-fill a cell) are grown by one cell and labelled on the coarse grid; each coarse
-region becomes a crop, and only the crops see opening, closing, hole filling,
-labelling and feathering. So the cost follows the creatures, not the frame size.
+The full-frame kernel leaves a per-cell count of foreground samples. Cells with
+enough foreground (isolated noise pixels never fill a cell) are grown by one
+cell and labelled on the coarse grid; each coarse region becomes a crop, and
+only the crops get a full-resolution mask and see opening, closing, hole
+filling, labelling and feathering. So the cost follows the creatures, not the
+frame size. The crop work runs in compiled kernels (:mod:`._matte_kernels`);
+:func:`clean_crop` and :func:`difference_matte` state the same operations with
+scipy, as references.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
-from ._kernels import window_distance
+from ._matte_kernels import blob_matte, candidate_cells, clean_mask, keep_region, label_components
 
 BLOCK = 8
 #: A cell is a candidate when at least this many of its 64 pixels are foreground.
 MIN_CELL_COUNT = 6
-_CROSS = ndimage.generate_binary_structure(2, 1)
-_SQUARE = np.ones((3, 3), bool)
 
 
 @dataclass
@@ -75,41 +77,6 @@ def _dilate(m: np.ndarray, size: int) -> np.ndarray:
     return ndimage.maximum_filter(m.view(np.uint8), size=size, mode="constant", cval=0) != 0
 
 
-def fill_holes(m: np.ndarray) -> np.ndarray:
-    """Fill background regions that do not reach the crop edge (4-connected)."""
-    background, n = ndimage.label(~m)
-    if n <= 1:
-        return m if n == 1 else np.ones_like(m)
-    edge = np.unique(np.concatenate([background[0], background[-1],
-                                     background[:, 0], background[:, -1]]))
-    keep = np.zeros(n + 1, bool)
-    keep[edge] = True
-    keep[0] = False
-    return ~keep[background]
-
-
-def _clean(crop: np.ndarray, close_iterations: int) -> np.ndarray:
-    """Opening (drop specks and spurs), closing (bridge small gaps), fill holes.
-
-    Square structuring elements via separable min/max filters (fast on crops):
-    opening by a 3x3 cross, closing by a square of ``2 * close_iterations + 1``.
-    """
-    # A cross is the union of a vertical and a horizontal 3-segment: erode by
-    # both and intersect, dilate by both and unite (two cheap 1-D filters each).
-    u8 = crop.view(np.uint8)
-    f1 = ndimage.minimum_filter1d
-    g1 = ndimage.maximum_filter1d
-    eroded = f1(u8, 3, axis=0, mode="constant") & f1(u8, 3, axis=1, mode="constant")
-    m = (g1(eroded, 3, axis=0, mode="constant") | g1(eroded, 3, axis=1, mode="constant")) != 0
-    size = 2 * close_iterations + 1
-    pad = close_iterations + 1
-    # Pad by replication so closing does not erode what touches the crop edge.
-    m = np.pad(m, pad, mode="edge")
-    m = ndimage.minimum_filter(ndimage.maximum_filter(m.view(np.uint8), size=size), size=size)
-    m = m[pad:-pad, pad:-pad] != 0
-    return fill_holes(m)
-
-
 def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: float,
                feather: float, plate: np.ndarray, gain: float, threshold: float,
                max_blobs: int | None = None, close_iterations: int = 2,
@@ -123,7 +90,7 @@ def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: flo
         Foreground samples per cell, from a ``foreground_*`` kernel.
     window_mask : callable
         ``window_mask(x0, y0, x1, y1)`` -> bool ``(y1 - y0, x1 - x0)``: the
-        full-resolution foreground mask of a window.
+        full-resolution foreground mask of a window (the caller's to modify).
     min_area : float
         Components with fewer mask pixels are dropped.
     feather : float
@@ -138,38 +105,68 @@ def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: flo
     min_cell_count, cell_samples : int
         A cell is a candidate with at least ``min_cell_count`` foreground samples
         out of the ``cell_samples`` the kernel tested.
+
+    The crop work (cleaning, components, the matte) runs in the compiled kernels
+    of :mod:`._matte_kernels`; :func:`clean_crop` and :func:`difference_matte`
+    are the same definitions in scipy terms.
     """
     H, W = frame.shape[:2]
-    cells = counts >= min_cell_count
-    if not cells.any():
+    labels, n, boxes, samples = candidate_cells(counts, min_cell_count)
+    if n == 0:
         return []
-    cells = ndimage.binary_dilation(cells, structure=_SQUARE)
-    labels, n = ndimage.label(cells, structure=_SQUARE)
     per_sample = (BLOCK * BLOCK) / cell_samples
     found = []
-    for k, (sy, sx) in enumerate(ndimage.find_objects(labels)):
-        own = labels[sy, sx] == k + 1
-        if counts[sy, sx][own].sum() * per_sample < min_area:
+    for k in range(n):
+        if samples[k] * per_sample < min_area:
             continue  # too little foreground for a creature, whatever the cleaning
-        y0, y1 = sy.start * BLOCK, min(H, sy.stop * BLOCK)
-        x0, x1 = sx.start * BLOCK, min(W, sx.stop * BLOCK)
-        own = np.repeat(np.repeat(own, BLOCK, axis=0), BLOCK, axis=1)[:y1 - y0, :x1 - x0]
-        crop = window_mask(x0, y0, x1, y1) & own
-        crop = _clean(crop, close_iterations)
-        comp, m = ndimage.label(crop, structure=_SQUARE)
-        if m == 0:
-            continue
-        sizes = np.bincount(comp.ravel())[1:]
-        keep = np.flatnonzero(sizes >= min_area)
-        if keep.size:
-            boxes = ndimage.find_objects(comp)
-            for j in keep:
-                found.append((int(sizes[j]), x0, y0, comp, j + 1, boxes[j]))
+        cy0, cx0, cy1, cx1 = (int(v) for v in boxes[k])
+        y0, y1 = cy0 * BLOCK, min(H, cy1 * BLOCK)
+        x0, x1 = cx0 * BLOCK, min(W, cx1 * BLOCK)
+        crop = window_mask(x0, y0, x1, y1)
+        keep_region(crop, labels, k + 1, cy0, cx0, BLOCK)
+        comp, m, sizes, comp_boxes = label_components(clean_mask(crop, close_iterations), True)
+        for j in np.flatnonzero(sizes >= min_area):
+            found.append((int(sizes[j]), x0, y0, comp, j + 1, comp_boxes[j]))
     found.sort(key=lambda item: -item[0])
     if max_blobs is not None:
         found = found[:max_blobs]
-    return [_make_blob(frame, plate, gain, threshold, H, W, x0, y0, comp, label, sl, feather)
-            for _, x0, y0, comp, label, sl in found]
+    weights = _feather_weights(float(feather))
+    pad = int(np.ceil(3 * feather)) + 2
+    return [_make_blob(frame, plate, gain, threshold, x0, y0, comp, label, box, pad, weights)
+            for _, x0, y0, comp, label, box in found]
+
+
+@functools.lru_cache(maxsize=8)
+def _feather_weights(sigma: float) -> np.ndarray:
+    """The 1-D Gaussian of ``scipy.ndimage.gaussian_filter(sigma, truncate=3)``
+    (cached: every frame uses the same one; callers must not modify it)."""
+    if not sigma > 0:
+        return np.ones(1)
+    radius = int(3.0 * float(sigma) + 0.5)
+    x = np.arange(-radius, radius + 1, dtype=np.float64)
+    phi = np.exp(-0.5 / (float(sigma) ** 2) * x * x)
+    return phi / phi.sum()
+
+
+def clean_crop(crop: np.ndarray, close_iterations: int = 2) -> np.ndarray:
+    """Reference (scipy) version of :func:`~._matte_kernels.clean_mask`.
+
+    Opening by a 3x3 cross (pixels beyond the crop are background), closing by a
+    square of ``2 * close_iterations + 1`` with the crop continued by its edge
+    pixels (so closing does not erode what touches the crop edge), then holes
+    filled.
+    """
+    u8 = crop.view(np.uint8)
+    f1 = ndimage.minimum_filter1d
+    g1 = ndimage.maximum_filter1d
+    eroded = f1(u8, 3, axis=0, mode="constant") & f1(u8, 3, axis=1, mode="constant")
+    m = (g1(eroded, 3, axis=0, mode="constant") | g1(eroded, 3, axis=1, mode="constant")) != 0
+    size = 2 * close_iterations + 1
+    pad = close_iterations + 1
+    m = np.pad(m, pad, mode="edge")
+    m = ndimage.minimum_filter(ndimage.maximum_filter(m.view(np.uint8), size=size), size=size)
+    m = m[pad:-pad, pad:-pad] != 0
+    return ndimage.binary_fill_holes(m)
 
 
 def difference_matte(m: np.ndarray, distance: np.ndarray, threshold: float) -> np.ndarray:
@@ -210,41 +207,14 @@ def colour_histogram(pixels: np.ndarray) -> np.ndarray:
     return h / total if total else h
 
 
-def _make_blob(frame, plate, gain, threshold, H, W, cx0, cy0, comp, label, sl,
-               feather) -> Blob:
-    by0, by1 = sl[0].start + cy0, sl[0].stop + cy0
-    bx0, bx1 = sl[1].start + cx0, sl[1].stop + cx0
-    pad = int(np.ceil(3 * feather)) + 2
-    # Cut-out window: the mask box plus room for the feathered edge, inside the frame.
-    x0, y0 = max(0, bx0 - pad), max(0, by0 - pad)
-    x1, y1 = min(W, bx1 + pad), min(H, by1 + pad)
-    m = np.zeros((y1 - y0, x1 - x0), bool)
-    sub = comp[by0 - cy0:by1 - cy0, bx0 - cx0:bx1 - cx0] == label
-    m[by0 - y0:by1 - y0, bx0 - x0:bx1 - x0] = sub
-    rgb = frame[y0:y1, x0:x1]
-    distance = np.empty((y1 - y0, x1 - x0), np.float32)
-    window_distance(frame, plate, np.float32(gain), x0, y0, x1, y1, distance)
-    alpha = difference_matte(m, distance, threshold)
-    if feather > 0:
-        alpha = ndimage.gaussian_filter(alpha, feather, mode="constant", truncate=3.0)
-    m = alpha >= 0.5
-    area = float(alpha.sum())
-    col_sum, row_sum = alpha.sum(axis=0), alpha.sum(axis=1)
-    cx = float(col_sum @ np.arange(alpha.shape[1], dtype=np.float32) / area) + x0
-    cy = float(row_sum @ np.arange(alpha.shape[0], dtype=np.float32) / area) + y0
-    support = alpha > 0.02
-    cols, rows = np.flatnonzero(support.any(axis=0)), np.flatnonzero(support.any(axis=1))
-    radius = float(max(abs(cols[0] + x0 - cx), abs(cols[-1] + x0 - cx),
-                       abs(rows[0] + y0 - cy), abs(rows[-1] + y0 - cy))) + 0.5
-    a8 = np.clip(alpha * 255.0 + 0.5, 0, 255).astype(np.uint8)
-    rgba = np.empty(alpha.shape + (4,), np.uint8)
-    rgba[..., :3] = (rgb.astype(np.float32) * (a8[..., None] / 255.0) + 0.5).astype(np.uint8)
-    rgba[..., 3] = a8
-    colour = colour_histogram(rgb[m])
-    border = bx0 == 0 or by0 == 0 or bx1 == W or by1 == H
-    if m.any():  # the box and lowest point of the refined matte
-        rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
-        by0, by1, bx0, bx1 = y0 + rows[0], y0 + rows[-1] + 1, x0 + cols[0], x0 + cols[-1] + 1
-    return Blob(x0=x0, y0=y0, rgba=rgba, mask=m, area=area, centroid=np.array([cx, cy]),
-                bbox=(bx0, by0, bx1, by1), bottom=float(by1) - 0.5, radius=radius,
-                colour=np.asarray(colour, np.float64), border=bool(border))
+def _make_blob(frame, plate, gain, threshold, cx0, cy0, comp, label, box, pad,
+               weights) -> Blob:
+    (x0, y0, rgba, mask, area, cx, cy, radius, hist, bx0, by0, bx1, by1,
+     border) = blob_matte(frame, plate, np.float32(gain), float(threshold), comp, int(label),
+                          int(cy0), int(cx0), np.asarray(box, np.int64), int(pad), weights)
+    total = hist.sum()
+    colour = hist / total if total else hist.astype(np.float64)
+    return Blob(x0=int(x0), y0=int(y0), rgba=rgba, mask=mask, area=float(area),
+                centroid=np.array([cx, cy]), bbox=(int(bx0), int(by0), int(bx1), int(by1)),
+                bottom=float(by1) - 0.5, radius=float(radius), colour=colour,
+                border=bool(border))

@@ -20,6 +20,8 @@ from engine.errors import VspriteError
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm"}
 DEFAULT_FPS = 30.0
+#: FFmpeg threads beyond one per core when decoding every frame (see _use_threads).
+_PASS_EXTRA_THREADS = 1
 
 
 class Footage:
@@ -81,21 +83,23 @@ class Footage:
             Decode this many frames ahead in a background thread (0: no thread).
         """
         if prefetch > 0:
-            # The decoding thread takes one core, the caller the other: FFmpeg's
-            # own frame threads would compete with the caller for both.
-            return _prefetched(self._frames(select, threads="SLICE"), prefetch)
+            # FFmpeg's frame threads decode several frames at once, so decoding
+            # also uses the time the caller's core is idle.
+            return _prefetched(self._frames(select), prefetch)
         return self._frames(select)
 
     def __iter__(self):
         return self.frames()
 
-    def sample(self, count: int) -> list:
+    def sample(self, count: int):
         """Up to ``count`` frames spread evenly over the range, cheaply.
 
-        Returns a list of ``(index, frame)``. Videos decode only keyframes when
-        there are enough of them, and otherwise skip the frames nothing else
-        refers to (B-frames), taking the decoded frame nearest each target; so
-        the indices are close to, not exactly, an even spread.
+        Returns ``(indices, frames)``: an ``(n,)`` int64 array and an ``(n, H, W,
+        3)`` uint8 array, filled as the frames decode (no list of frames held on
+        the side). Videos decode only keyframes when there are enough of them,
+        and otherwise skip the frames nothing else refers to (B-frames), taking
+        the decoded frame nearest each target; so the indices are close to, not
+        exactly, an even spread.
         """
         total = self.frame_count
         if total is None:  # unknown length: count first (decoding only)
@@ -103,7 +107,12 @@ class Footage:
         n = max(1, min(count, total))
         picks = set((np.round(np.linspace(0, total - 1, n)).astype(np.int64)
                      + self.start).tolist())
-        return list(self.frames(select=picks.__contains__))
+        stack = np.empty((len(picks), self.height, self.width, 3), np.uint8)
+        indices = []
+        for index, rgb in self.frames(select=picks.__contains__):
+            stack[len(indices)] = rgb
+            indices.append(index)
+        return np.array(indices, np.int64), stack[:len(indices)]
 
     def _frames(self, select, threads="AUTO"):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -157,7 +166,7 @@ class _VideoFootage(Footage):
         t0 = stream.start_time or 0
         return int(round(float((pts - t0) * stream.time_base) * self._video_fps))
 
-    def sample(self, count: int) -> list:
+    def sample(self, count: int):
         import av
 
         container = av.open(os.fspath(self.path))
@@ -182,11 +191,14 @@ class _VideoFootage(Footage):
             mode = "NONREF"
             chosen = (np.round(np.linspace(0, total - 1, n)).astype(np.int64)
                       + self.start).tolist()
-        out = []
+        # Each decoded frame passes every target up to its index, so there are
+        # at most len(chosen) of them.
+        stack = np.empty((len(chosen), self.height, self.width, 3), np.uint8)
+        indices = []
         container = av.open(os.fspath(self.path))
         try:
             stream = container.streams.video[0]
-            stream.thread_type = "AUTO"
+            _use_threads(stream, "AUTO", extra=0)
             stream.codec_context.skip_frame = mode
             target = 0
             for frame in container.decode(stream):
@@ -195,7 +207,8 @@ class _VideoFootage(Footage):
                 index = self._index_of(stream, frame.pts)
                 if not self._in_range(index) or index < chosen[target]:
                     continue
-                out.append((index, frame.to_ndarray(format="rgb24")))
+                stack[len(indices)] = self._rgb(frame)
+                indices.append(index)
                 while target < len(chosen) and chosen[target] <= index:
                     target += 1
                 if target >= len(chosen):
@@ -204,7 +217,18 @@ class _VideoFootage(Footage):
             pass
         finally:
             container.close()
-        return out or super().sample(count)
+        if not indices:
+            return super().sample(count)
+        return np.array(indices, np.int64), stack[:len(indices)]
+
+    def _rgb(self, frame) -> np.ndarray:
+        """A decoded frame as ``(H, W, 3)`` uint8 RGB at the clip's size."""
+        rgb = frame.to_ndarray(format="rgb24")
+        if (rgb.shape[1], rgb.shape[0]) != self.size:
+            # Mid-stream size change: scale to the first size.
+            rgb = frame.reformat(width=self.size[0], height=self.size[1],
+                                 format="rgb24").to_ndarray()
+        return rgb
 
     def _frames(self, select, threads="AUTO"):
         import av
@@ -212,7 +236,7 @@ class _VideoFootage(Footage):
         container = av.open(os.fspath(self.path))
         try:
             stream = container.streams.video[0]
-            stream.thread_type = threads
+            _use_threads(stream, threads, extra=_PASS_EXTRA_THREADS)
             index = -1
             try:
                 for frame in container.decode(stream):
@@ -223,12 +247,7 @@ class _VideoFootage(Footage):
                         break
                     if select is not None and not select(index):
                         continue
-                    rgb = frame.to_ndarray(format="rgb24")
-                    if (rgb.shape[1], rgb.shape[0]) != self.size:
-                        # Mid-stream size change: scale to the first size.
-                        rgb = frame.reformat(width=self.size[0], height=self.size[1],
-                                             format="rgb24").to_ndarray()
-                    yield index, rgb
+                    yield index, self._rgb(frame)
             except av.error.FFmpegError as exc:
                 if index < max(self.start, 0):
                     raise VspriteError(f"{self.path}: cannot decode video "
@@ -312,6 +331,27 @@ class _FolderFootage(Footage):
             yield index, rgb
 
 
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _use_threads(stream, thread_type, extra: int = 1) -> None:
+    """Decode with FFmpeg threads: one per usable core plus ``extra``.
+
+    FFmpeg's own default is cores + 1. When the caller only collects frames
+    (sampling), one per core is faster: on two cores, 2 frame threads decode
+    the reference frames of a clip in about 15 % less wall time than 3. When
+    the caller works on each frame, the extra thread keeps both cores busy
+    while frames wait on each other (the per-frame pass ran about 10 % faster).
+    """
+    stream.thread_type = thread_type
+    if thread_type != "NONE":
+        stream.codec_context.thread_count = _cpu_count() + extra
+
+
 def _ffmpeg_reason(exc) -> str:
     text = getattr(exc, "strerror", None) or str(exc)
     return " ".join(str(text).split()) or type(exc).__name__
@@ -382,31 +422,46 @@ class _Stop:
     pass
 
 
-def _prefetched(iterator, depth: int):
+class _prefetched:
     """Run ``iterator`` in a daemon thread, ``depth`` items ahead.
 
-    Decoding releases the GIL inside FFmpeg, so it overlaps the caller's work on a
-    second core. Exceptions re-raise in the caller; leaving early (break, Ctrl-C)
-    stops the thread.
+    The thread starts at once, so decoding begins while the caller still
+    prepares (extraction builds its thresholds meanwhile). Decoding releases
+    the GIL inside FFmpeg, so it overlaps the caller's work on another core.
+    Exceptions re-raise in the caller; ``close()`` (also on leaving early:
+    break, Ctrl-C, garbage collection) stops the thread.
     """
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-    done = _Stop()
 
-    def work():
+    def __init__(self, iterator, depth: int):
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._done = _Stop()
+        self._finished = False
+        # The thread must not refer to this object, so that dropping the
+        # iterator lets __del__ stop the thread.
+        self._thread = threading.Thread(
+            target=_prefetched._work, args=(self._queue, self._stop, iterator, self._done),
+            name="footage-decoder", daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _work(q, stop, iterator, done):
+        def put(item) -> bool:
+            while not stop.is_set():
+                try:
+                    q.put(item, timeout=0.1)
+                    return True
+                except queue.Full:
+                    continue
+            return False
+
         try:
             for item in iterator:
-                while not stop.is_set():
-                    try:
-                        q.put(item, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
+                if not put(item):
                     return
-            q.put(done)
+            put(done)
         except BaseException as exc:  # handed to the consumer
-            q.put(exc)
+            put(exc)
         finally:
             close = getattr(iterator, "close", None)
             if close is not None and stop.is_set():
@@ -415,16 +470,33 @@ def _prefetched(iterator, depth: int):
                 except Exception:
                     pass
 
-    thread = threading.Thread(target=work, name="footage-decoder", daemon=True)
-    thread.start()
-    try:
-        while True:
-            item = q.get()
-            if item is done:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        thread.join(timeout=2.0)
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        if self._finished:
+            raise StopIteration
+        item = self._queue.get()
+        if item is self._done:
+            self.close()
+            raise StopIteration
+        if isinstance(item, BaseException):
+            self.close()
+            raise item
+        return item
+
+    def close(self) -> None:
+        """Stop the decoding thread (idempotent)."""
+        self._finished = True
+        self._stop.set()
+        # Unblock a producer waiting on a full queue, then wait for it to stop.
+        try:
+            while True:
+                self._queue.get_nowait()
+        except queue.Empty:
+            pass
+        self._thread.join(timeout=2.0)
+
+    def __del__(self):
+        if not self._finished:
+            self._stop.set()

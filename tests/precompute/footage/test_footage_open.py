@@ -75,6 +75,50 @@ def test_prefetch_gives_the_same_frames(video):
     it.close()
 
 
+def test_dropping_a_prefetching_iterator_stops_its_thread(video):
+    import gc
+    import threading
+    import time
+
+    def decoders():
+        return [t for t in threading.enumerate() if t.name == "footage-decoder"]
+
+    before = len(decoders())
+    it = open_footage(video).frames(prefetch=2)
+    next(it)
+    assert len(decoders()) == before + 1
+    del it
+    gc.collect()
+    deadline = time.monotonic() + 3.0
+    while len(decoders()) > before and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert len(decoders()) == before
+
+
+@pytest.mark.parametrize("kind", ["video", "images", "gif"])
+def test_sample_spreads_frames_over_the_range(video, tmp_path, kind):
+    if kind == "video":
+        clip = open_footage(video, start=3)
+    elif kind == "images":
+        for t, f in enumerate(_frames(20)):
+            Image.fromarray(f).save(tmp_path / f"f{t}.png")
+        clip = open_footage(tmp_path, start=3)
+    else:
+        frames = [Image.fromarray(f) for f in _frames(20)]
+        frames[0].save(tmp_path / "a.gif", save_all=True, append_images=frames[1:],
+                       duration=40)
+        clip = open_footage(tmp_path / "a.gif", start=3)
+    indices, stack = clip.sample(6)
+    total = clip.frame_count
+    assert stack.shape == (len(indices), 48, 64, 3) and stack.dtype == np.uint8
+    assert 3 <= len(indices) <= 6
+    assert np.all(np.diff(indices) > 0) and indices[0] >= 3 and indices[-1] < 3 + total
+    assert indices[-1] - indices[0] >= total // 2  # spread, not bunched at the start
+    every = dict(clip)
+    for i, f in zip(indices, stack):
+        np.testing.assert_array_equal(f, every[int(i)])
+
+
 def test_streaming_memory_does_not_grow(tmp_path):
     from engine.io import open_video_writer
 

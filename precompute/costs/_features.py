@@ -80,13 +80,20 @@ class TileFeatures:
     def nbytes_per_row(self) -> int:
         return 4 * self.dim
 
-    def block(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
-        """Feature rows ``start:stop`` as float32 ``(rows, dim)`` and their squared norms."""
+    def block(self, start: int, stop: int, out: np.ndarray | None = None,
+              norms: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Feature rows ``start:stop`` as float32 ``(rows, dim)`` and their squared norms.
+
+        ``out`` (float32, at least ``(rows, dim)``, C-contiguous) and ``norms``
+        (float32, at least ``rows``) are filled and views of them returned, when
+        given: callers that convert many blocks reuse two buffers, since a fresh
+        100 MB array costs more in page faults than converting into it.
+        """
         if self._offset is None:
             self._offset = self._mean_row()
         rows = stop - start
-        out = np.empty((rows, self.dim), dtype=np.float32)
-        norms = np.empty(rows, dtype=np.float32)
+        out = np.empty((rows, self.dim), dtype=np.float32) if out is None else out[:rows]
+        norms = np.empty(rows, dtype=np.float32) if norms is None else norms[:rows]
         _convert_rows(self._flat[start:stop], self._extras[start:stop], self._scale,
                       self._offset, out, norms)
         return out, norms

@@ -62,18 +62,30 @@ def block_rows_for(dim: int, budget: int = DEFAULT_BLOCK_BUDGET) -> int:
 
 
 class _BlockCache:
-    """Hands out feature blocks; converts everything once when it fits the budget."""
+    """Hands out feature blocks: everything converted once when it fits the budget,
+    else each block converted into one of two reusable slots (``0`` for the row
+    block, ``1`` for the column block).
 
-    def __init__(self, features: TileFeatures, budget: int):
+    Reusing the slots matters: a block is ~100 MB, above glibc's mmap threshold,
+    so a fresh array per block pair is a fresh mapping whose page faults cost
+    more than the conversion itself.
+    """
+
+    def __init__(self, features: TileFeatures, budget: int, max_rows: int):
         self.features = features
         self.all = None
+        self.slots = None
         if features.n * features.nbytes_per_row <= budget:
             self.all = features.block(0, features.n)
+        else:
+            rows = min(max_rows, features.n)
+            self.slots = [(np.empty((rows, features.dim), dtype=np.float32),
+                           np.empty(rows, dtype=np.float32)) for _ in range(2)]
 
-    def get(self, start, stop):
+    def get(self, start, stop, slot):
         if self.all is not None:
             return self.all[0][start:stop], self.all[1][start:stop]
-        return self.features.block(start, stop)
+        return self.features.block(start, stop, *self.slots[slot])
 
 
 def _block_pairs(n: int, rows: int):
@@ -142,7 +154,7 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
     rows = int(block_rows) if block_rows else block_rows_for(features.dim, budget)
     best_t = np.full((n, k), -1, dtype=np.int32)
     best_c = np.full((n, k), np.inf, dtype=np.float32)
-    cache = _BlockCache(features, budget)
+    cache = _BlockCache(features, budget, rows + 2 * halo)
     pairs = list(_block_pairs(n, rows))
 
     from tqdm import tqdm
@@ -154,9 +166,9 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
         r0, r1 = max(0, i0 - halo), min(n, i1 + halo)
         c0, c1 = max(0, j0 - halo), min(n, j1 + halo)
         if row_block[0] != r0:  # pairs come row block by row block
-            row_block = (r0, *cache.get(r0, r1))
+            row_block = (r0, *cache.get(r0, r1, 0))
         _, xi, ni = row_block
-        xj, nj = (xi, ni) if (r0, r1) == (c0, c1) else cache.get(c0, c1)
+        xj, nj = (xi, ni) if (r0, r1) == (c0, c1) else cache.get(c0, c1, 1)
         dist = np.matmul(xi, xj.T)
         _gram_to_distance(dist, ni, nj, r0, c0)
         _merge_block(dist, r0, c0, i0, i1, j0, j1, start, end, weights, half_width,
@@ -207,15 +219,17 @@ def distance_matrix(features: TileFeatures, block_rows: int | None = None,
     n = features.n
     rows = int(block_rows) if block_rows else block_rows_for(features.dim, budget)
     out = np.empty((n, n), dtype=np.float32)
-    cache = _BlockCache(features, budget)
+    cache = _BlockCache(features, budget, rows)
 
     from tqdm import tqdm
 
+    row_start, xi, ni = None, None, None
     for i0, i1, j0, j1 in tqdm(list(_block_pairs(n, rows)), desc="distances", unit="block",
                                disable=None if progress is None else not progress,
                                leave=False):
-        xi, ni = cache.get(i0, i1)
-        xj, nj = (xi, ni) if i0 == j0 else cache.get(j0, j1)
+        if row_start != i0:  # pairs come row block by row block
+            row_start, (xi, ni) = i0, cache.get(i0, i1, 0)
+        xj, nj = (xi, ni) if i0 == j0 else cache.get(j0, j1, 1)
         block = np.matmul(xi, xj.T)
         _gram_to_distance(block, ni, nj, i0, j0)
         out[i0:i1, j0:j1] = block

@@ -88,13 +88,17 @@ def small_set():
     return tiles, s.velocity, s.area, s.next_in_run()
 
 
-@pytest.mark.parametrize("m, local, k, block", [(1, 5, 8, 37), (2, 3, 6, 50), (1, 0, 10, 64)])
-def test_tiled_topk_equals_dense_reference(small_set, m, local, k, block):
+# A budget below the whole feature set's size makes the blocks stream through the
+# two reusable conversion buffers instead of one converted copy.
+@pytest.mark.parametrize("m, local, k, block, budget", [
+    (1, 5, 8, 37, None), (2, 3, 6, 50, None), (1, 0, 10, 64, None), (2, 5, 8, 37, 1 << 16)])
+def test_tiled_topk_equals_dense_reference(small_set, m, local, k, block, budget):
     tiles, velocity, area, nir = small_set
     weights = CostWeights(image=1.0, alpha=0.7, velocity=0.05, area=0.02)
     features = sprite_features(tiles, velocity, area, weights)
+    extra = {} if budget is None else {"budget": budget}
     got = transition_topk(features, nir, k=k, half_width=m, local_window=local,
-                          block_rows=block, progress=False)
+                          block_rows=block, progress=False, **extra)
     d = _reference_distance(tiles, velocity, area, weights)
     ref_t, ref_c = _reference_candidates(d, nir, m, k, local)
     n = tiles.shape[0]
@@ -199,11 +203,13 @@ def test_streaming_matches_topk_from_dense_matrix(small_set):
     np.testing.assert_allclose(streamed.cost, dense.cost, rtol=1e-5, atol=1e-6)
 
 
-def test_distance_matrix_of_frames_matches_definition():
+@pytest.mark.parametrize("budget", [None, 1 << 12])  # 4 kB: streamed through the buffers
+def test_distance_matrix_of_frames_matches_definition(budget):
     rng = np.random.default_rng(1)
     frames = rng.integers(0, 256, size=(61, 9, 7, 3), dtype=np.uint8)
     frames[5] = frames[4]  # a duplicate frame: distance exactly 0 off the diagonal too
-    d = distance_matrix(frame_features(frames), block_rows=16, progress=False)
+    extra = {} if budget is None else {"budget": budget}
+    d = distance_matrix(frame_features(frames), block_rows=16, progress=False, **extra)
     f = frames.reshape(61, -1).astype(np.float64) / 255.0
     # Squared differences summed over channels, averaged over pixels.
     ref = np.sqrt(((f[:, None, :] - f[None, :, :]) ** 2).sum(axis=2) / (9 * 7))

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 
+from ._lazy import lazy_exports
 from .bundle import Bundle, load_bundle
 from .errors import BundleError, VspriteError
 
@@ -54,15 +55,13 @@ __all__ = ["Bundle", "load_bundle", "BundleError", "VspriteError", *_LAZY]
 _SUBPACKAGES = ("app", "bundle", "cli", "io", "render", "sim", "texture")
 
 
+_exported = lazy_exports("engine", _LAZY, globals())
+
+
 def __getattr__(name):
     if name in _SUBPACKAGES:
         return importlib.import_module(f"engine.{name}")
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'engine' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+    return _exported(name)
 
 
 def __dir__():

@@ -1,4 +1,4 @@
-"""Shared fixtures: real sample footage (OpenCV's clips) and a scratch folder."""
+"""Shared fixtures: real sample footage (OpenCV's clips), a headless GL context, Xvfb."""
 
 from __future__ import annotations
 
@@ -59,6 +59,20 @@ def opencv_sample():
         return path
 
     return get
+
+
+@pytest.fixture(scope="session")
+def gl():
+    """One headless EGL context for every test that draws.
+
+    No skip when EGL is missing: CI installs Mesa, and a drawing test that
+    quietly skipped would prove nothing.
+    """
+    from engine.render import create_headless_context
+
+    ctx = create_headless_context()
+    yield ctx
+    ctx.release()
 
 
 @pytest.fixture(scope="session")

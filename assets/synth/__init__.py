@@ -12,6 +12,8 @@ Scenes are listed in :data:`SCENES` (see ``_scenes.py``). The fish tank:
 Importing this package is cheap; the numpy-based parts load on first use.
 """
 
+from engine._lazy import lazy_exports
+
 from ._scenes import SCENES, Scene, scene_names
 
 _LAZY = {
@@ -29,11 +31,4 @@ _LAZY = {
 __all__ = ["SCENES", "Scene", "scene_names", *sorted(_LAZY)]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY, globals())

@@ -12,14 +12,13 @@ checked against a schema before the caller sees it.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 

@@ -25,31 +25,34 @@ def footage_size(text: str) -> tuple[int, int]:
     return picture_size(text, 64, 4096)
 
 
-def positive_int(text: str) -> int:
+def _number(text: str, cast, what: str, ok, rule: str):
+    """``cast(text)``, or argparse's error ``expected WHAT`` / ``RULE, got TEXT``."""
     try:
-        value = int(text)
+        value = cast(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not ok(value):  # comparisons are False for NaN: it is refused too
+        raise argparse.ArgumentTypeError(f"{rule}, got {text}")
     return value
+
+
+def positive_int(text: str) -> int:
+    return _number(text, int, "a whole number", lambda v: v >= 1, "must be at least 1")
 
 
 def positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:  # also refuses NaN
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
+    return _number(text, float, "a number", lambda v: v > 0, "must be positive")
 
 
 def nonnegative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
+    return _number(text, float, "a number", lambda v: v >= 0, "must be >= 0")
+
+
+def frame_number(text: str) -> int:
+    """A frame index of the footage (from 0)."""
+    return _number(text, int, "a frame number", lambda v: v >= 0, "frame numbers start at 0")
+
+
+def frame_rate(text: str) -> float:
+    return _number(text, float, "frames per second", lambda v: v > 0,
+                   "frame rate must be positive")

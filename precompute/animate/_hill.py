@@ -57,7 +57,6 @@ class HillClimber:
         self.next_node = np.asarray(next_node, dtype=np.int64)
         self.rng = rng
         self.marks = np.full(problem.graph.n_nodes, -1, dtype=np.int64)
-        n = problem.n
         # Spans up to about twice the tables' reach: longer ones rarely have a
         # middle node in both tables.
         self.max_span = max(4, 2 * tables.max_hops())

@@ -131,7 +131,22 @@ class Term:
 
 # ------------------------------------------------------------------------ unary terms
 
-class LocationTerm(Term):
+class PositionTerm(Term):
+    """A term that is a function of the sprite's position alone, ``_cost(pos)``."""
+
+    def _cost(self, pos):
+        raise NotImplementedError
+
+    def step(self, ctx):
+        if not self.active[ctx.t]:
+            return 0.0
+        return self._cost(ctx.pos)
+
+    def sequence(self, ctx, share=False):
+        return self._masked_sum(self._cost(ctx.pos))
+
+
+class LocationTerm(PositionTerm):
     """``w * min(d, cap)^2``, ``d`` the distance to a fixed point in body lengths."""
 
     def __init__(self, spec, problem, weight, active, sprites, target, cap):
@@ -142,14 +157,6 @@ class LocationTerm(Term):
     def _cost(self, pos):
         d2 = ((pos - self.target) ** 2).sum(axis=-1) / self.body ** 2
         return self.weight * np.minimum(d2, self.cap2)
-
-    def step(self, ctx):
-        if not self.active[ctx.t]:
-            return 0.0
-        return self._cost(ctx.pos)
-
-    def sequence(self, ctx, share=False):
-        return self._masked_sum(self._cost(ctx.pos))
 
     def lookahead(self, ctx):
         # Before the interval: the distance a sprite swimming at a typical speed
@@ -231,7 +238,7 @@ class FrameTerm(Term):
         return self.weight * np.minimum(late, self.last - max(t, self.first - 1))
 
 
-class AreaTerm(Term):
+class AreaTerm(PositionTerm):
     """``0`` inside the area, else ``w * (1 + distance outside in body lengths)``.
 
     The distance term is an extension of SPEC's flat penalty: it tells the
@@ -272,14 +279,6 @@ class AreaTerm(Term):
     def _cost(self, pos):
         d = self.outside_distance(pos)
         return np.where(d > 0, self.weight * (1.0 + d / self.body), 0.0)
-
-    def step(self, ctx):
-        if not self.active[ctx.t]:
-            return 0.0
-        return self._cost(ctx.pos)
-
-    def sequence(self, ctx, share=False):
-        return self._masked_sum(self._cost(ctx.pos))
 
 
 def _polygon_outside(poly, pos):

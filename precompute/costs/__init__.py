@@ -63,6 +63,8 @@ Units: with the default weights a distance is an RMS per-pixel difference
 sprites and of frames of any size are comparable.
 """
 
+from engine._lazy import lazy_exports
+
 from ._weights import CostWeights
 
 # Everything else loads numba on first use, so that importing this package (the
@@ -81,11 +83,4 @@ _LAZY = {
 __all__ = ["CostWeights", *_LAZY]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY, globals())

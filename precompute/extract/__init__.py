@@ -9,6 +9,8 @@ see ``engine/bundle/FORMAT.md``); :func:`save_sprites` / :func:`load_sprites`
 write and read the file. The extraction modules (numba, scipy) load on first use.
 """
 
+from engine._lazy import lazy_exports
+
 from ._sprites_file import SPRITES_SCHEMA, SpriteSet, load_sprites, save_sprites
 
 _LAZY = {
@@ -23,11 +25,4 @@ _LAZY = {
 __all__ = ["SPRITES_SCHEMA", "SpriteSet", "load_sprites", "save_sprites", *sorted(_LAZY)]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY, globals())

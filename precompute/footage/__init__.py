@@ -11,15 +11,13 @@ Commands that read footage share :func:`add_footage_options` /
 :func:`footage_from_args`. Importing this package is cheap.
 """
 
+from engine._lazy import lazy_exports
+
 from ._options import add_footage_options, footage_from_args
 
 __all__ = ["add_footage_options", "footage_from_args", "open_footage", "Footage",
            "IMAGE_SUFFIXES"]
 
 
-def __getattr__(name):
-    if name in ("open_footage", "Footage", "IMAGE_SUFFIXES"):
-        from . import _open
-
-        return getattr(_open, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, {name: "._open" for name in (
+    "open_footage", "Footage", "IMAGE_SUFFIXES")}, globals())

@@ -3,43 +3,21 @@
 from __future__ import annotations
 
 
-def _frame_number(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a frame number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"frame numbers start at 0, got {value}")
-    return value
-
-
-def _rate(text: str) -> float:
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected frames per second, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"frame rate must be positive, got {text}")
-    return value
-
-
 def add_footage_options(parser) -> None:
     """Add ``--start``, ``--end`` and ``--fps`` (an argument group ``footage``).
 
     The positional input is the caller's. Read the options back with
     :func:`footage_from_args`.
     """
+    from engine.cli._types import frame_number, frame_rate
+
     g = parser.add_argument_group("footage", "input: a video (any format FFmpeg reads), "
                                              "an animated GIF, or a folder of numbered images")
-    g.add_argument("--start", type=_frame_number, default=None, metavar="FRAME",
+    g.add_argument("--start", type=frame_number, default=None, metavar="FRAME",
                    help="first frame to read (frames count from 0)")
-    g.add_argument("--end", type=_frame_number, default=None, metavar="FRAME",
+    g.add_argument("--end", type=frame_number, default=None, metavar="FRAME",
                    help="stop before this frame (exclusive)")
-    g.add_argument("--fps", type=_rate, default=None,
+    g.add_argument("--fps", type=frame_rate, default=None,
                    help="frame rate of the footage (default: the video's own; 30 for "
                         "image folders)")
 

@@ -28,6 +28,8 @@ Bundles
     :func:`heading_error` follow the tables as the runtime does.
 """
 
+from engine._lazy import lazy_exports
+
 from ._options import MIN_SPRITES, BuildOptions
 
 # The rest loads numba and scipy on first use, so that importing this package
@@ -50,11 +52,4 @@ _LAZY = {
 __all__ = ["MIN_SPRITES", "BuildOptions", *_LAZY]
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _LAZY, globals())

@@ -35,6 +35,8 @@ Choices where the method leaves one open:
   frames after a jump (:mod:`engine.texture._compose`).
 """
 
+from engine._lazy import lazy_exports
+
 _LAZY = {
     "._analysis": ("TextureAnalysis", "analyse", "chain_graph", "check_clip", "end_jump"),
     # Shared with the sprite pipeline; re-exported for the texture tools.
@@ -52,14 +54,6 @@ _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 __all__ = sorted(_WHERE)
 
 
-def __getattr__(name):
-    # Importing the package stays cheap (``vsprite --help`` reads the option
-    # defaults from ``._options``); numba and the kernels load on first use.
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
+# Importing the package stays cheap (``vsprite --help`` reads the option
+# defaults from ``._options``); numba and the kernels load on first use.
+__getattr__ = lazy_exports(__name__, _WHERE, globals())

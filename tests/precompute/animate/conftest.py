@@ -1,4 +1,4 @@
-"""Shared data for the scripted-animation tests: synthetic bundles, scenes, a GL context."""
+"""Shared data for the scripted-animation tests: synthetic bundles, scenes."""
 
 from __future__ import annotations
 
@@ -46,17 +46,3 @@ def scene_file(tmp_path):
         return path
 
     return write
-
-
-@pytest.fixture(scope="session")
-def gl():
-    """A headless OpenGL context shared by the rendering tests."""
-    from engine.errors import VspriteError
-    from engine.render import create_headless_context
-
-    try:
-        ctx = create_headless_context()
-    except VspriteError as exc:
-        pytest.skip(str(exc))
-    yield ctx
-    ctx.release()

@@ -5,10 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import BundleError
 from ._container import read_container, read_meta, write_container
+from ._graph_file import GraphFile
 from ._schema import BUNDLE_SCHEMA
 
 DEFAULT_BUNDLE_NAME = "fish.vsb"
@@ -21,7 +20,7 @@ def default_bundle_path() -> Path:
     return Path(os.fspath(files("assets") / DEFAULT_BUNDLE_NAME))
 
 
-class Bundle:
+class Bundle(GraphFile):
     """A loaded, validated sprite bundle.
 
     Attributes mirror the arrays described in ``FORMAT.md``: ``tiles``,
@@ -44,24 +43,8 @@ class Bundle:
         return int(self.tiles.shape[0])
 
     @property
-    def n_edges(self) -> int:
-        return int(self.edge_target.shape[0])
-
-    @property
     def tile_size(self) -> int:
         return int(self.tiles.shape[1])
-
-    @property
-    def fps(self) -> float:
-        return float(self.meta["fps"])
-
-    @property
-    def alpha(self) -> float:
-        return float(self.meta["alpha"])
-
-    @property
-    def sigma(self) -> float:
-        return float(self.meta["sigma"])
 
     @property
     def blend_frames(self) -> int:
@@ -71,11 +54,6 @@ class Bundle:
     def tile_scale(self) -> float:
         """Tile pixels per world unit (world unit = one source pixel at depth 1)."""
         return float(self.meta["tile_scale"])
-
-    def successors(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """Out-edges of sprite ``i`` as ``(targets, costs)``."""
-        a, b = self.edge_offsets[i], self.edge_offsets[i + 1]
-        return self.edge_target[a:b], self.edge_cost[a:b]
 
     def arrays(self) -> dict:
         """All arrays by name (shared, not copied)."""

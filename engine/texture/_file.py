@@ -7,13 +7,14 @@ from pathlib import Path
 import numpy as np
 
 from ..bundle import TEXTURE_SCHEMA, read_container, validate, write_container
+from ..bundle._graph_file import GraphFile
 from ..bundle._schema import TEXTURE_MODES
 
 #: Arrays deflated on save: frames compress well, graphs are small anyway.
 COMPRESSED_ARRAYS = ("frames",)
 
 
-class VideoTexture:
+class VideoTexture(GraphFile):
     """A loaded, validated whole-frame video texture.
 
     Attributes
@@ -59,25 +60,9 @@ class VideoTexture:
         return int(self.frames.shape[0])
 
     @property
-    def n_edges(self) -> int:
-        return int(self.edge_target.shape[0])
-
-    @property
     def size(self) -> tuple[int, int]:
         """Frame ``(width, height)`` in pixels."""
         return int(self.frames.shape[2]), int(self.frames.shape[1])
-
-    @property
-    def fps(self) -> float:
-        return float(self.meta["fps"])
-
-    @property
-    def alpha(self) -> float:
-        return float(self.meta["alpha"])
-
-    @property
-    def sigma(self) -> float:
-        return float(self.meta["sigma"])
 
     @property
     def mode(self) -> str:

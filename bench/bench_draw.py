@@ -12,6 +12,8 @@ machine's load during the run hits both sides alike.
 
     python bench/bench_draw.py                     # 1,000 and 10,000 sprites
     python bench/bench_draw.py --counts 500 --frames 30   # quick check
+    python bench/bench_draw.py --counts 10000 --pages 2 --baseline /tmp/old-checkout
+                # tiles on 2 texture pages, against another checkout of vsprite too
 
 arcade is optional (``pip install -e '.[bench]'``); it runs headless through
 ``ARCADE_HEADLESS=1``, which this script sets. Goal: vsprite at most half of arcade's
@@ -95,7 +97,7 @@ def timed_frames(frames: int, warmup: int, draw) -> dict:
 
 # -- vsprite ------------------------------------------------------------------------
 def run_vsprite(args) -> dict:
-    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(Path(args.root) if args.root else ROOT))
     from engine.bundle import BUNDLE_SCHEMA, Bundle, validate
     from engine.render import Camera, Renderer, create_headless_context
 
@@ -127,8 +129,10 @@ def run_vsprite(args) -> dict:
     bundle = Bundle(meta, arrays)
 
     ctx = create_headless_context()
+    # --pages: split the tiles over that many texture pages (layers per page).
     renderer = Renderer(ctx, bundle, size=(w, h), clear_color=(0.1, 0.3, 0.5),
-                        crop=not args.no_crop)
+                        crop=not args.no_crop, max_layers=-(-n // args.pages))
+    assert renderer.atlas.n_pages == min(args.pages, n)
     # Camera on +z looking at the z = 0 plane, one world unit = one pixel there, so a
     # tile (tile_scale 1) is TILE pixels wide, as in arcade. World coordinates are
     # arcade's screen coordinates (origin bottom-left, y up).
@@ -210,7 +214,11 @@ def run_arcade(args) -> dict:
 
 # -- driver -------------------------------------------------------------------------
 def worker_cmd(args, which: str, count: int) -> list[str]:
-    cmd = [sys.executable, __file__, "--worker", which, "--count", str(count),
+    root = []
+    if which == "baseline":
+        which, root = "vsprite", ["--root", args.baseline]
+    cmd = [sys.executable, __file__, "--worker", which, "--count", str(count), *root,
+           "--pages", str(args.pages),
            "--frames", str(args.frames), "--warmup", str(args.warmup), "--tile", str(args.tile),
            "--n-tiles", str(args.n_tiles), "--size", f"{args.size[0]}x{args.size[1]}",
            "--seed", str(args.seed)]
@@ -262,6 +270,10 @@ def main(argv=None):
     p.add_argument("--no-arcade", action="store_true", help="time vsprite only")
     p.add_argument("--no-crop", action="store_true", help="draw whole tiles (no opaque crop)")
     p.add_argument("--save", help="folder to write the last frame of each run as PNG")
+    p.add_argument("--pages", type=int, default=1, help="texture pages the tiles are split over")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="another checkout of vsprite, timed in the same rounds")
+    p.add_argument("--root", help=argparse.SUPPRESS)
     p.add_argument("--worker", choices=["vsprite", "arcade"], help=argparse.SUPPRESS)
     p.add_argument("--count", type=int, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -277,15 +289,18 @@ def main(argv=None):
     if not args.no_arcade and not with_arcade:
         print("arcade is not installed (pip install -e '.[bench]'): timing vsprite alone")
     w, h = args.size
-    print(f"draw benchmark: {args.tile}px tiles ({args.n_tiles} animation frames), {w}x{h}, "
+    print(f"draw benchmark: {args.tile}px tiles ({args.n_tiles} animation frames on "
+          f"{args.pages} texture page(s)), {w}x{h}, "
           f"{args.frames} frames after {args.warmup} warm-up, headless, ctx.finish() per frame")
     print(f"{args.rounds} alternating rounds per renderer; median of the rounds' means")
     renderer_name = None
     for count in args.counts:
-        rounds = {"vsprite": [], "arcade": []}
+        rounds = {"vsprite": [], "arcade": [], "baseline": []}
         errors = {}
+        sides = ["vsprite"] + (["baseline"] if args.baseline else []) + \
+            (["arcade"] if with_arcade else [])
         for _ in range(args.rounds):
-            for which in ("vsprite", "arcade") if with_arcade else ("vsprite",):
+            for which in sides:
                 if which in errors:
                     continue
                 result = run_worker(args, which, count)
@@ -300,6 +315,13 @@ def main(argv=None):
         renderer_name = renderer_name or ours["renderer"]
         line = (f"{count:>7} sprites  vsprite {ours['ms_mean']:8.2f} ms/frame "
                 f"({ours['update_ms']:.2f} motion + {ours['draw_ms']:.2f} sort/upload/draw)")
+        if args.baseline:
+            if "baseline" in errors:
+                line += f"\n{'':>15} baseline failed: {errors['baseline']}"
+            else:
+                base = summarise(rounds["baseline"])
+                line += (f"\n{'':>15} baseline {base['ms_mean']:7.2f} ms/frame ({args.baseline})"
+                         f"\n{'':>15} ratio vsprite/baseline {ours['ms_mean'] / base['ms_mean']:5.3f}")
         if with_arcade:
             if "arcade" in errors:
                 line += f"\n{'':>15} arcade failed: {errors['arcade']}"

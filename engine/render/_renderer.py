@@ -17,6 +17,7 @@ INSTANCE_DTYPE = np.dtype([("position", "<f4", (3,)), ("scale", "<f4"), ("mirror
                            ("tile", "<i4")])
 _INSTANCE_FORMAT = "3f 1f 1f 1i /i"
 _INSTANCE_ATTRS = ("in_position", "in_scale", "in_mirror", "in_tile")
+_ATTR_FORMATS = (("f", "3f"), ("f", "1f"), ("f", "1f"), ("i", "1i"))
 
 
 def load_shader(name: str) -> str:
@@ -64,10 +65,27 @@ def _gl_matrix(m: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(m.T, dtype=np.float32)
 
 
-class _PageBatch:
-    """Instance buffer and vertex arrays of one texture page."""
+#: Most texture pages bound for one sprite draw (GL guarantees 16 fragment texture
+#: units; one is left for the crop bounds). Bundles of more pages (over about 30,000
+#: tiles at 2048 layers a page) draw in depth-ordered runs of page groups.
+MAX_PAGES_PER_DRAW = 15
+
+
+def billboard_fragment_shader(n_pages: int) -> str:
+    """The billboard fragment shader for ``n_pages`` bound pages (see its comments)."""
+    lookup = "\n    ".join(
+        f"if (v_page == {p}) return texture(u_pages[{p}], uvw);"
+        for p in range(n_pages))
+    src = load_shader("billboard.frag")
+    return (src.replace("#define N_PAGES 1", f"#define N_PAGES {n_pages}")
+               .replace("// PAGE_LOOKUP", lookup))
+
+
+class _Instances:
+    """One instance buffer for all sprites, with the sprite and shadow vertex arrays."""
 
     def __init__(self, ctx, programs, quad, capacity: int):
+        self.ctx = ctx
         self.capacity = max(64, int(capacity))
         self.buffer = ctx.buffer(reserve=self.capacity * INSTANCE_DTYPE.itemsize, dynamic=True)
         sprite_prog, shadow_prog = programs
@@ -79,6 +97,10 @@ class _PageBatch:
             (quad, "2f", "in_corner"),
             (self.buffer, _INSTANCE_FORMAT, *_INSTANCE_ATTRS),
         ])
+        # For runs that start inside the buffer: instance attributes rebound at an
+        # offset (GL 3.3 has no base instance).
+        self.run_vao = ctx.vertex_array(sprite_prog, [(quad, "2f", "in_corner")])
+        self._locations = [sprite_prog[name].location for name in _INSTANCE_ATTRS]
         self.count = 0
 
     def upload(self, instances: np.ndarray) -> None:
@@ -87,9 +109,24 @@ class _PageBatch:
             self.buffer.orphan()  # let the driver hand us fresh storage (no stall)
             self.buffer.write(instances)
 
+    def draw_run(self, start: int, count: int) -> None:
+        """Draw instances ``start .. start + count`` of the buffer."""
+        import moderngl
+        if start == 0:
+            self.vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=count)
+            return
+        stride = INSTANCE_DTYPE.itemsize
+        for name, location, (cls, fmt) in zip(_INSTANCE_ATTRS, self._locations, _ATTR_FORMATS):
+            field = name[3:]  # in_position -> position
+            self.run_vao.bind(location, cls, self.buffer, fmt,
+                              offset=start * stride + INSTANCE_DTYPE.fields[field][1],
+                              stride=stride, divisor=1)
+        self.run_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=count)
+
     def release(self):
         self.vao.release()
         self.shadow_vao.release()
+        self.run_vao.release()
         self.buffer.release()
 
 
@@ -161,8 +198,10 @@ class Renderer:
         self.overlay = TextOverlay()
         self.scene = []
 
-        self._sprite_prog = ctx.program(vertex_shader=load_shader("billboard.vert"),
-                                        fragment_shader=load_shader("billboard.frag"))
+        self._pages_per_draw = min(self.atlas.n_pages, MAX_PAGES_PER_DRAW)
+        self._sprite_prog = ctx.program(
+            vertex_shader=load_shader("billboard.vert"),
+            fragment_shader=billboard_fragment_shader(self._pages_per_draw))
         self._shadow_prog = ctx.program(vertex_shader=load_shader("shadow.vert"),
                                         fragment_shader=load_shader("shadow.frag"))
         self._image_prog = ctx.program(vertex_shader=load_shader("image.vert"),
@@ -170,9 +209,9 @@ class Renderer:
         corners = np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype=np.float32)
         self._quad = ctx.buffer(corners.tobytes())
         self._image_vao = ctx.vertex_array(self._image_prog, [(self._quad, "2f", "in_corner")])
-        self._batches = [_PageBatch(ctx, (self._sprite_prog, self._shadow_prog), self._quad, 64)
-                         for _ in range(self.atlas.n_pages)]
+        self._batch = _Instances(ctx, (self._sprite_prog, self._shadow_prog), self._quad, 64)
         self._instances = np.zeros(0, dtype=INSTANCE_DTYPE)
+        self._runs = []  # (start, count, page group) of the packed instances
         self.fbo = None
         self.size = None
         if size is not None:
@@ -237,30 +276,30 @@ class Renderer:
 
     # -- per-frame work -----------------------------------------------------------
     def _pack(self, camera, positions, sprite_ids, scale, mirror):
-        """Sort back to front, group by page, and fill the page instance buffers."""
+        """Sort back to front over all pages and fill the instance buffer.
+
+        The order is global: a sprite is drawn after every farther one whatever
+        page its tile is on, so translucent rims blend over what is behind them.
+        ``self._runs`` splits the order into draws of one page group each (one
+        run unless the bundle has more than :data:`MAX_PAGES_PER_DRAW` pages).
+        """
         positions = np.asarray(positions, dtype=np.float32)
         ids = np.asarray(sprite_ids)
         n = len(ids)
         if positions.shape != (n, 3):
             raise ValueError(f"positions must be (n, 3) for {n} sprite ids, got {positions.shape}")
+        self._runs = []
         if n == 0:
-            for batch in self._batches:
-                batch.count = 0
+            self._batch.count = 0
             return
         lo, hi = int(ids.min()), int(ids.max())
         if lo < 0 or hi >= self.atlas.n_tiles:
             raise ValueError(f"sprite ids must be in 0..{self.atlas.n_tiles - 1}, got {lo}..{hi}")
 
-        # Back to front: the largest view depth first.
+        # Back to front: the largest view depth first (stable, so ties keep the
+        # caller's order and the picture does not flicker).
         depth = positions @ camera.forward.astype(np.float32)
-        order = np.argsort(-depth)
-        pages = self.atlas.n_pages
-        if pages > 1:
-            page = ids[order] // self.atlas.layers_per_page
-            order = order[np.argsort(page, kind="stable")]
-            counts = np.bincount(ids // self.atlas.layers_per_page, minlength=pages)
-        else:
-            counts = np.array([n])
+        order = np.argsort(-depth, kind="stable")
 
         if len(self._instances) < n:
             self._instances = np.zeros(max(n, 2 * len(self._instances)), dtype=INSTANCE_DTYPE)
@@ -270,15 +309,21 @@ class Renderer:
         inst["scale"] = 1.0 if scale is None else np.asarray(scale, dtype=np.float32)[order]
         inst["mirror"] = 0.0 if mirror is None else np.asarray(mirror, dtype=np.float32)[order]
 
-        start = 0
-        for p, batch in enumerate(self._batches):
-            count = int(counts[p])
-            if count > batch.capacity:
-                batch.release()
-                batch = self._batches[p] = _PageBatch(
-                    self.ctx, (self._sprite_prog, self._shadow_prog), self._quad, 2 * count)
-            batch.upload(inst[start:start + count])
-            start += count
+        if n > self._batch.capacity:
+            self._batch.release()
+            self._batch = _Instances(self.ctx, (self._sprite_prog, self._shadow_prog),
+                                     self._quad, 2 * n)
+        self._batch.upload(inst)
+
+        per_group = self.atlas.layers_per_page * self._pages_per_draw
+        group = inst["tile"] // per_group
+        if group[0] == group[-1] and (group == group[0]).all():
+            self._runs = [(0, n, int(group[0]))]
+        else:
+            cuts = np.flatnonzero(np.diff(group)) + 1
+            starts = np.concatenate([[0], cuts])
+            ends = np.concatenate([cuts, [n]])
+            self._runs = [(int(a), int(b - a), int(group[a])) for a, b in zip(starts, ends)]
 
     def _draw_image(self, layer: ImageLayer, camera: Camera, viewport, aspect):
         prog = self._image_prog
@@ -399,10 +444,9 @@ class Renderer:
             self.atlas.bounds_texture.use(1)
             _set(prog, "u_fade_height", float(s.fade_height))
             _set(prog, "u_opacity", float(s.opacity))
-            for batch in self._batches:
-                if batch.count:
-                    batch.shadow_vao.render(moderngl.TRIANGLE_STRIP, vertices=4,
-                                            instances=batch.count)
+            if self._batch.count:  # shadows read no tile texture: one draw for all
+                self._batch.shadow_vao.render(moderngl.TRIANGLE_STRIP, vertices=4,
+                                              instances=self._batch.count)
             fbo.depth_mask = True
 
         # Sprites: depth-tested with depth writes; `<=` so that, at equal depth, the
@@ -414,16 +458,22 @@ class Renderer:
         _set(prog, "u_proj", proj)
         _set(prog, "u_world_size", float(self.world_size))
         _set(prog, "u_alpha_cutoff", self.alpha_cutoff)
-        _set(prog, "u_tiles", 0)
-        _set(prog, "u_bounds", 1)
+        _set(prog, "u_bounds", 0)
         _set(prog, "u_bounds_width", self.atlas.bounds_width)
         _set(prog, "u_crop", self.crop)
-        self.atlas.bounds_texture.use(1)
-        for p, batch in enumerate(self._batches):
-            if batch.count:
-                _set(prog, "u_page_base", p * self.atlas.layers_per_page)
-                self.atlas.pages[p].use(0)
-                batch.vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=batch.count)
+        _set(prog, "u_layers_per_page", self.atlas.layers_per_page)
+        pages = tuple(range(1, self._pages_per_draw + 1))
+        _set(prog, "u_pages", pages if len(pages) > 1 else pages[0])
+        self.atlas.bounds_texture.use(0)
+        bound_group = None
+        for start, count, group in self._runs:
+            if group != bound_group:
+                first = group * self._pages_per_draw
+                for unit, page in enumerate(self.atlas.pages[first:first + self._pages_per_draw]):
+                    page.use(unit + 1)
+                _set(prog, "u_first_page", first)
+                bound_group = group
+            self._batch.draw_run(start, count)
 
         if self.foreground is not None:
             if self.foreground.rect is None:
@@ -446,9 +496,8 @@ class Renderer:
 
     def release(self) -> None:
         """Free all GPU objects of this renderer (not the context)."""
-        for batch in self._batches:
-            batch.release()
-        self._batches = []
+        self._batch.release()
+        self._runs = []
         self.atlas.release()
         for layer in (self.background, self.foreground):
             if layer is not None:

@@ -159,15 +159,18 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
 
     from tqdm import tqdm
 
-    row_block = (None, None, None)
+    row_block = (None, None, None, None)
     for i0, i1, j0, j1 in tqdm(pairs, desc="transition costs", unit="block",
                                disable=None if progress is None else not progress,
                                leave=False):
         r0, r1 = max(0, i0 - halo), min(n, i1 + halo)
         c0, c1 = max(0, j0 - halo), min(n, j1 + halo)
-        if row_block[0] != r0:  # pairs come row block by row block
-            row_block = (r0, *cache.get(r0, r1, 0))
-        _, xi, ni = row_block
+        # Pairs come row block by row block. Key on both ends: with blocks no
+        # taller than the halo, several leading blocks clamp to r0 = 0 and differ
+        # only in r1 (a block too short for them would be read out of bounds).
+        if row_block[:2] != (r0, r1):
+            row_block = (r0, r1, *cache.get(r0, r1, 0))
+        _, _, xi, ni = row_block
         xj, nj = (xi, ni) if (r0, r1) == (c0, c1) else cache.get(c0, c1, 1)
         dist = np.matmul(xi, xj.T)
         _gram_to_distance(dist, ni, nj, r0, c0)

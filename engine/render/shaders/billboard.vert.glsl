@@ -6,7 +6,8 @@
 uniform mat4 u_view;
 uniform mat4 u_proj;
 uniform float u_world_size;   // billboard width of a whole tile, world units (T / tile_scale)
-uniform int u_page_base;      // tile id of layer 0 of the bound texture page
+uniform int u_layers_per_page; // layers of one texture page
+uniform int u_first_page;     // page bound as u_pages[0] of the fragment shader
 uniform sampler2D u_bounds;   // per tile: crop bounds x0, y0, x1, y1 as fractions of the tile
 uniform int u_bounds_width;   // texels per row of u_bounds
 uniform bool u_crop;          // false: draw the whole tile
@@ -18,6 +19,7 @@ in float in_mirror;           // > 0.5: mirror horizontally
 in int in_tile;               // global tile id
 
 out vec3 v_uvw;               // u, v, layer
+flat out int v_page;          // index into the bound pages
 
 void main() {
     vec4 b = u_crop ? texelFetch(u_bounds, ivec2(in_tile % u_bounds_width,
@@ -31,5 +33,6 @@ void main() {
     }
     vec4 centre = u_view * vec4(in_position, 1.0);
     gl_Position = u_proj * vec4(centre.xy + offset, centre.z, 1.0);
-    v_uvw = vec3(t, float(in_tile - u_page_base));
+    v_uvw = vec3(t, float(in_tile % u_layers_per_page));
+    v_page = in_tile / u_layers_per_page - u_first_page;
 }

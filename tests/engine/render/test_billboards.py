@@ -241,3 +241,67 @@ def test_pointer_unprojected_to_the_motion_plane_draws_under_the_pointer(squares
         squares.render(cam, point[None].astype(np.float32), np.array([0]))
         np.testing.assert_allclose(centroid(red_mask(squares.read_pixels())), [px, py],
                                    atol=0.75)
+
+
+@pytest.mark.parametrize("max_layers", [None, 1, 2])
+@pytest.mark.parametrize("near_first", [True, False])
+def test_depth_order_holds_across_texture_pages(gl, max_layers, near_first):
+    # Issue 10: sprites were grouped by page first, so a translucent sprite on one
+    # page was drawn before (and depth-hid) a farther sprite on a later page.
+    # Tiles: 0 half-transparent red, 1 opaque green, 2 opaque blue, 3 a spare.
+    tiles = np.zeros((4, 16, 16, 4), np.uint8)
+    tiles[0] = (128, 0, 0, 128)
+    tiles[1] = GREEN
+    tiles[2] = BLUE
+    tiles[3] = RED
+    r = Renderer(gl, bundle_from_tiles(tiles), size=(W, H), clear_color=(0, 0, 1),
+                 max_layers=max_layers)
+    cam = Camera(position=(0, 0, 50), target=(0, 0, 0), size=(W, H))
+    near, far = [0, 0, 0], [0, 0, -20]
+    cases = [
+        # translucent red in front of opaque green (pages 0 and 1 at max_layers=1)
+        ([0, 1], [near, far], [128, 127, 0]),
+        # opaque blue (a later page) in front of opaque green
+        ([2, 1], [near, far], [0, 0, 255]),
+        # opaque green in front of translucent red: red is hidden
+        ([1, 0], [near, far], [0, 255, 0]),
+    ]
+    for ids, pos, expected in cases:
+        if not near_first:
+            ids, pos = ids[::-1], pos[::-1]
+        r.render(cam, np.array(pos, np.float32), np.array(ids))
+        px = r.read_pixels()[H // 2, W // 2].astype(int)
+        np.testing.assert_allclose(px, expected, atol=2)
+    r.release()
+
+
+def test_depth_order_holds_with_more_pages_than_one_draw_binds(gl):
+    # More pages than samplers of one draw: the renderer draws depth-ordered runs
+    # of page groups, so the order across groups must hold too.
+    from engine.render._renderer import MAX_PAGES_PER_DRAW
+    n = MAX_PAGES_PER_DRAW * 2 + 3
+    tiles = np.zeros((n, 16, 16, 4), np.uint8)
+    tiles[:] = GREEN
+    tiles[0] = (128, 0, 0, 128)  # the translucent tile is on the first page
+    tiles[-1] = BLUE  # and an opaque one on the last page group
+    r = Renderer(gl, bundle_from_tiles(tiles), size=(W, H), clear_color=(0, 0, 0),
+                 max_layers=1)
+    assert r.atlas.n_pages == n
+    cam = Camera(position=(0, 0, 120), target=(0, 0, 0), size=(W, H))
+    # A row of opaque sprites, one per page, with the translucent one (page 0) in
+    # front of the middle of them and an opaque blue (the last page) beside it.
+    xs = (np.arange(n - 2) - (n - 2) // 2) * 3.0
+    pos = [[x, 0, -30] for x in xs] + [[0, 0, -10], [12, 0, 0]]
+    ids = list(range(1, n - 1)) + [0, n - 1]
+    for order in (slice(None), slice(None, None, -1)):
+        r.render(cam, np.array(pos, np.float32)[order], np.array(ids)[order])
+        img = r.read_pixels()
+        cx, cy = np.round(cam.project([0, 0, -10])).astype(int)
+        np.testing.assert_allclose(img[cy, cx].astype(int), [128, 127, 0], atol=2)
+        bx, by = np.round(cam.project([12, 0, 0])).astype(int)
+        np.testing.assert_array_equal(img[by, bx], [0, 0, 255])
+        # Every page's tile still shows its own image where nothing covers it.
+        gx, gy = np.round(cam.project([xs[0], 0, -30])).astype(int)
+        assert 0 <= gx < W
+        np.testing.assert_array_equal(img[gy, gx], [0, 255, 0])
+    r.release()

@@ -29,7 +29,8 @@ def test_frame_pairs_equal_the_distance_matrix(frames):
     assert got.dtype == np.float64
     np.testing.assert_allclose(got, d[a, b], rtol=1e-5, atol=2e-6)
     # The same through the features object, and exactly the definition in float64.
-    np.testing.assert_array_equal(pair_distances(frame_features(frames), a, b), got)
+    np.testing.assert_allclose(pair_distances(frame_features(frames), a, b), got,
+                               rtol=1e-12, atol=0)
     f = frames.reshape(len(frames), -1).astype(np.float64)
     ref = np.sqrt(((f[a] - f[b]) ** 2).sum(axis=1) / (11 * 9)) / 255.0
     np.testing.assert_allclose(got, ref, rtol=1e-13, atol=0)

@@ -263,3 +263,32 @@ def test_streaming_never_holds_the_full_matrix():
         tracemalloc.stop()
     full = n * n * 4
     assert peak < full / 4, f"peak {peak / 1e6:.1f} MB vs full matrix {full / 1e6:.1f} MB"
+
+
+@pytest.fixture(scope="module")
+def odd_set():
+    """61 sprites (a size that is a multiple of no block size but 1 and 61)."""
+    s = swimming_sprites(61, tile=8, seed=5, run_length=(9, 20))
+    rng = np.random.default_rng(1)
+    noise = rng.integers(0, 3, size=s.tiles.shape, dtype=np.uint8)
+    tiles = np.minimum(s.tiles.astype(np.int32) + noise, 255).astype(np.uint8)
+    return sprite_features(tiles, s.velocity, s.area), s.next_in_run()
+
+
+@pytest.mark.parametrize("budget", [None, 1 << 10])  # 1 kB: every block streamed
+def test_every_block_size_gives_the_dense_top_k(odd_set, budget):
+    # Issue 10: with blocks no taller than the halo (m + L), several leading row
+    # blocks clamp to the same first row and reused a block that was too short;
+    # the merge then read past it (garbage costs such as 4.6e-44).
+    features, nir = odd_set
+    k, m, local = 6, 1, 5
+    c = transition_cost_matrix(distance_matrix(features, progress=False), m, nir)
+    dense = topk_from_matrix(c, nir, k=k, local_window=local)
+    extra = {} if budget is None else {"budget": budget}
+    for rows in range(1, 71):
+        got = transition_topk(features, nir, k=k, half_width=m, local_window=local,
+                              block_rows=rows, progress=False, **extra)
+        same = (got.target == dense.target).all(axis=1)
+        assert same.all(), f"block_rows={rows}: rows {np.flatnonzero(~same).tolist()} differ"
+        np.testing.assert_allclose(got.cost, dense.cost, rtol=1e-5, atol=1e-6,
+                                   err_msg=f"block_rows={rows}")

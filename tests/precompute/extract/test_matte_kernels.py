@@ -131,11 +131,16 @@ def test_blob_matte_matches_the_scipy_reference():
     ys, xs = np.mgrid[:h, :w]
     assert cx == pytest.approx((alpha * xs).sum() / alpha.sum() + x0, abs=1e-4)
     assert cy == pytest.approx((alpha * ys).sum() / alpha.sum() + y0, abs=1e-4)
-    np.testing.assert_array_equal(mask, alpha >= 0.5)
+    # The kernel is compiled for this CPU (FMA, fast-math): its alpha may differ
+    # from scipy's in the last bits, so a pixel within a hair of 0.5 may fall
+    # either side, and a premultiplied value a hair from .5 may round either way.
+    differ = mask != (alpha >= 0.5)
+    assert (np.abs(alpha[differ] - 0.5) < 1e-4).all()
     # Premultiplied colour, the colour histogram under the mask, the boxes.
     expect = (frame[y0:y0 + h, x0:x0 + w].astype(np.float32) * (rgba[..., 3:] / 255.0)
               + 0.5).astype(np.uint8)
-    np.testing.assert_array_equal(rgba[..., :3], expect)
+    assert np.abs(rgba[..., :3].astype(int) - expect).max() <= 1
+    assert (rgba[..., :3] == expect).mean() > 0.99
     q = (frame[y0:y0 + h, x0:x0 + w][mask] >> 6).astype(np.int64)
     np.testing.assert_array_equal(hist, np.bincount(q[:, 0] * 16 + q[:, 1] * 4 + q[:, 2],
                                                     minlength=64))

@@ -24,14 +24,20 @@ def _successors(arrays, i):
     return arrays["edge_target"][a:b], arrays["edge_cost"][a:b].astype(np.float64)
 
 
-def _choose(arrays, alpha, i, d, level):
-    """The greedy choice of FORMAT.md ("How the runtime uses the tables"), plainly."""
+def _scores(arrays, alpha, i, d, level):
+    """Successors of ``i`` and the score F the greedy choice minimises (FORMAT.md)."""
     j, c = _successors(arrays, i)
     v = arrays["value_direction"].astype(np.float64)
     if level == 0:
         f = c + arrays["direction_cost"][d, j] + alpha * v[d, 0, j]
     else:
         f = c + alpha * v[d, level - 1, j]
+    return j, f
+
+
+def _choose(arrays, alpha, i, d, level):
+    """The greedy choice of FORMAT.md ("How the runtime uses the tables"), plainly."""
+    j, f = _scores(arrays, alpha, i, d, level)
     return int(j[np.argmin(f)])
 
 
@@ -71,14 +77,30 @@ def test_greedy_rollouts_steer_in_every_covered_direction(fish_built):
 
 
 def test_diagnostic_rollouts_match_the_plain_choice(fish_built):
+    # The kernel (numba, compiled for this CPU: FMA and fast-math may round
+    # differently) and the plain float64 rule must make the same choice wherever
+    # the choice is not a near-tie. A path may part at a near-tie; from there
+    # on the two paths are different and stop being compared.
     arrays, meta = fish_built.arrays, fish_built.meta
+    alpha, blend = meta["alpha"], meta["blend_frames"]
     starts = np.array([0, 77, 501, 1200]) % arrays["velocity"].shape[0]
+    compared = 0
     for d in (0, 3, 6):
-        fast = greedy_rollouts(arrays, meta["alpha"], meta["blend_frames"],
-                               np.full(starts.shape, d), starts, 40)
+        fast = greedy_rollouts(arrays, alpha, blend, np.full(starts.shape, d), starts, 40)
         for row, s in zip(fast, starts):
-            np.testing.assert_array_equal(
-                row, _rollout(arrays, meta["alpha"], meta["blend_frames"], s, d, 40))
+            assert row[0] == s
+            for step in range(40):
+                i, got = int(row[step]), int(row[step + 1])
+                j, f = _scores(arrays, alpha, i, d, max(blend - step, 0))
+                assert got in j, f"step {step}: {got} is not a successor of {i}"
+                best = f.min()
+                chosen = f[list(j).index(got)]
+                assert chosen - best <= 1e-5 * max(1.0, abs(best)), (
+                    f"step {step} from {i}: chose F={chosen}, the best is F={best}")
+                compared += 1
+                if got != int(j[np.argmin(f)]):
+                    break  # a near-tie went the other way: the paths part here
+    assert compared >= 0.9 * 3 * len(starts) * 40
 
 
 def test_random_walk_of_100000_steps_never_dead_ends(fish_built):

@@ -10,6 +10,11 @@ printed, with the CPU time of the process (all threads) and how many cores other
 processes used meanwhile (read from ``/proc/stat``: timings with ``others`` well
 above 0 were taken on a shared machine).
 
+Shadows: the current code runs twice per size, alternating run by run: with
+the cast-shadow test (``shadows="remove"``, the default) and without it
+(``shadows="keep"``, the mask of before the shadow test; the codec noise floor
+and hysteresis stay on), and the ratio is printed.
+
 ``--baseline DIR`` times another checkout of the project (for example ``git
 archive HEAD | tar -x -C /tmp/base``) on the same clips, alternating run by run
 with this one, and prints the ratio of the two.
@@ -105,15 +110,16 @@ def _others(before, after, cpu_seconds, wall) -> float | None:
     return round(busy * (os.cpu_count() or 1) - cpu_seconds / wall, 2)
 
 
-def child_throughput(path):
+def child_throughput(path, shadows=None):
     """In a fresh process (sys.path set by the parent): warm up, then time one run."""
     import precompute
     from precompute.extract import extract_sprites
 
-    extract_sprites(path, end=40)  # load the numba kernels, warm the caches
+    options = {} if shadows is None else dict(shadows=shadows)
+    extract_sprites(path, end=40, **options)  # load the numba kernels, warm the caches
     ticks = _cpu_ticks()
     t, c = time.perf_counter(), time.process_time()
-    sprites = extract_sprites(path)
+    sprites = extract_sprites(path, **options)
     wall, cpu = time.perf_counter() - t, time.process_time() - c
     st = sprites.stats
     print(json.dumps(dict(wall=wall, cpu=cpu, others=_others(ticks, _cpu_ticks(), cpu, wall),
@@ -172,18 +178,23 @@ def _summary(runs, frames):
 
 def throughput(size, frames, workdir, repeat, baseline=None):
     path = make_clip(Path(workdir) / f"tank_{size[0]}x{size[1]}.mp4", frames, size)
-    roots = [("current", ROOT)] + ([("baseline", Path(baseline))] if baseline else [])
-    runs = {name: [] for name, _ in roots}
+    roots = [("current", ROOT, "remove"), ("shadows_keep", ROOT, "keep")] + \
+        ([("baseline", Path(baseline), None)] if baseline else [])
+    runs = {name: [] for name, _, _ in roots}
     for _ in range(repeat):
-        for name, root in roots:  # alternate, so both see the same conditions
-            runs[name].append(_run_child(root, "--child-throughput", str(path)))
+        for name, root, shadows in roots:  # alternate, so all see the same conditions
+            extra = ("--child-shadows", shadows) if shadows else ()
+            runs[name].append(_run_child(root, "--child-throughput", str(path), *extra))
     decode = _run_child(ROOT, "--child-decode", str(path))
     out = dict(size=f"{size[0]}x{size[1]}", frames=frames, goal_fps=GOAL_FPS)
-    for name, _ in roots:
+    for name, _, _ in roots:
         out[name] = _summary(runs[name], frames)
     cur = out["current"]
     cur["meets_goal"] = cur["best_fps"] >= GOAL_FPS
     cur["realtime_30fps_best"] = round(cur["best_fps"] / 30.0, 2)
+    keep = out["shadows_keep"]
+    out["shadow_test_cost_best"] = round(keep["best_fps"] / cur["best_fps"], 3)
+    out["shadow_test_cost_median"] = round(keep["median_fps"] / cur["median_fps"], 3)
     if baseline:
         base = out["baseline"]
         out["speedup_best"] = round(cur["best_fps"] / base["best_fps"], 2)
@@ -265,6 +276,10 @@ def _print_throughput(r):
           f"{cur['calibration_seconds_best_run']} s, per-frame pass "
           f"{cur['per_frame_pass_fps_best_run']} fps, other processes "
           f"{cur['others_best_run']} cores")
+    keep = r["shadows_keep"]
+    print(f"  shadows keep (no shadow test): best {keep['best_fps']} fps, median "
+          f"{keep['median_fps']} fps; shadows remove takes {r['shadow_test_cost_best']}x the "
+          f"time (best), {r['shadow_test_cost_median']}x (median)")
     if "baseline" in r:
         base = r["baseline"]
         print(f"  baseline: best {base['best_fps']} fps, median {base['median_fps']} fps, CPU "
@@ -293,13 +308,14 @@ def main(argv=None):
     p.add_argument("--skip-throughput", action="store_true")
     p.add_argument("--child-extract", help=argparse.SUPPRESS)
     p.add_argument("--child-throughput", help=argparse.SUPPRESS)
+    p.add_argument("--child-shadows", help=argparse.SUPPRESS)
     p.add_argument("--child-decode", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child_extract:
         child_extract(args.child_extract)
         return 0
     if args.child_throughput:
-        child_throughput(args.child_throughput)
+        child_throughput(args.child_throughput, args.child_shadows)
         return 0
     if args.child_decode:
         child_decode(args.child_decode)

@@ -42,6 +42,7 @@ _LAZY = {
     # windows
     "Window": "engine.app", "NoDisplayError": "engine.app", "display_available": "engine.app",
     "camera_for": "engine.app", "background_for": "engine.app",
+    "foreground_for": "engine.app", "footage_camera": "engine.render",
     # video textures
     "load_texture": "engine.texture", "TexturePlayer": "engine.texture",
     "TextureQuad": "engine.texture", "VideoTexture": "engine.texture",

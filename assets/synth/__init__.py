@@ -26,6 +26,10 @@ _LAZY = {
     "load_truth": "._truth",
     "truth_path_for": "._truth",
     "write_fishtank": "._write",
+    "FloorScene": "._floor",
+    "FloorTruth": "._floor",
+    "load_floor_truth": "._floor",
+    "write_floor": "._floor",
 }
 
 __all__ = ["SCENES", "Scene", "scene_names", *sorted(_LAZY)]

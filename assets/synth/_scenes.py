@@ -40,15 +40,16 @@ class Scene:
 
 
 def _fishtank_arguments(p) -> None:
-    from engine.cli._types import footage_size, positive_int
+    from engine.cli._types import bounded, footage_size, frame_count, output_fps, seed
 
-    p.add_argument("--frames", type=positive_int, default=1800,
+    p.add_argument("--frames", type=frame_count, default=1800,
                    help="number of frames (default 1800: 60 s at 30 fps)")
-    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
-    p.add_argument("--fish", type=positive_int, default=1, help="number of fish (default 1)")
+    p.add_argument("--seed", type=seed, default=1, help="random seed (default 1)")
+    p.add_argument("--fish", type=bounded(1, 100, integer=True), default=1,
+                   help="number of fish (default 1)")
     p.add_argument("--size", type=footage_size, default=(480, 360), metavar="WxH",
                    help="frame size (default 480x360)")
-    p.add_argument("--fps", type=float, default=30.0, help="frame rate (default 30)")
+    p.add_argument("--fps", type=output_fps, default=30.0, help="frame rate (default 30)")
 
 
 SCENES = {
@@ -60,6 +61,23 @@ SCENES = {
         write="assets.synth._write:write_fishtank_from_args",
     ),
 }
+
+
+def _floor_arguments(p) -> None:
+    from ._floor import floor_arguments
+
+    floor_arguments(p)
+
+
+# The hard cases of real footage: a cast shadow, H.264 blocks, a beetle that
+# rests for most of the clip and never leaves.
+SCENES["floor"] = Scene(
+    name="floor",
+    help="a beetle on a wooden floor with a cast shadow, low-bitrate H.264, a long rest "
+         "(video + .truth.npz with beetle and shadow masks and the true background)",
+    add_arguments=_floor_arguments,
+    write="assets.synth._floor:write_floor_from_args",
+)
 
 # Clips with known structure for video textures (vsprite texture).
 from . import _texture_scenes as _tex  # noqa: E402  (cheap: no numpy at import)

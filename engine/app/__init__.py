@@ -2,10 +2,10 @@
 mouse state, and a frame loop (see :class:`Window`); :class:`Player`, the demo tank
 behind ``vsprite play`` and ``vsprite render``."""
 
-from ._framing import WATER, background_for, camera_for
+from ._framing import WATER, background_for, camera_for, foreground_for
 from ._player import CONTROLS, Player, school_scale, school_settings
 from ._window import NoDisplayError, Window, display_available
 
 __all__ = ["Window", "NoDisplayError", "display_available", "Player", "CONTROLS",
-           "camera_for", "background_for", "WATER",
+           "camera_for", "background_for", "foreground_for", "WATER",
            "school_scale", "school_settings"]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..render import Camera, frame_box, plate_camera
+from ..errors import VspriteError
+from ..render import Camera, ImageLayer, footage_camera, frame_box, occluders_from_mask, plate_camera
 
 #: Background colour of tanks that have no plate (dark water).
 WATER = (0.09, 0.12, 0.16)
@@ -15,12 +16,37 @@ def background_for(bundle):
     return "plate" if bundle.background is not None else WATER
 
 
+def foreground_for(bundle, mask) -> list:
+    """Foreground layers from a ``mask`` of the plate (``(H, W)``, non-zero where a
+    foreground object is): for floor footage with the footage's camera, upright
+    occluders at their own depths that hide only the sprites behind them
+    (:func:`~engine.render.occluders_from_mask`); otherwise the plate's masked
+    pixels over the whole view, in front of every sprite."""
+    plate = bundle.background
+    if plate is None:
+        raise VspriteError("a foreground mask needs a bundle with a background plate")
+    camera = bundle.meta.get("camera")
+    if bundle.meta.get("plane") == "ground" and camera is not None:
+        return occluders_from_mask(mask, plate, camera)
+    mask = np.asarray(mask)
+    if mask.ndim == 3:
+        mask = mask[..., -1] if mask.shape[2] in (2, 4) else mask.max(axis=2)
+    if mask.shape != plate.shape[:2]:
+        raise VspriteError(f"the foreground mask is {mask.shape[1]}x{mask.shape[0]}, but the "
+                           f"plate is {plate.shape[1]}x{plate.shape[0]}")
+    alpha = np.where(mask >= 128 if mask.dtype == np.uint8 else mask.astype(bool), 255, 0)
+    return [ImageLayer(np.dstack([plate, alpha.astype(np.uint8)]), fit="cover")]
+
+
 def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
     """A camera that shows the whole tank of ``world`` in a ``size`` viewport.
 
     Side-view footage with a background plate gets :func:`~engine.render.plate_camera`
     when the tank's front face is the plate (:class:`~engine.World`'s default tank):
-    sprites then line up with the footage's background. Otherwise the camera
+    sprites then line up with the footage's background. Floor footage whose
+    bundle records the footage's camera (meta ``camera``) gets that camera
+    (:func:`~engine.render.footage_camera`): the plate lines up with the floor and
+    a creature where it was filmed is drawn at the size it had. Otherwise the camera
     frames the tank box, looking straight in for a side view and down onto the
     floor for ground-plane footage.
     """
@@ -32,5 +58,10 @@ def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
                                      [-w / 2, -h / 2, w / 2, h / 2, 0.0])
         if front_is_plate:
             return plate_camera((w, h), size, fov_y=fov_y, depth=float(hi[2] - lo[2]))
+    camera = world.bundle.meta.get("camera")
+    frame = world.bundle.meta.get("frame_size")
+    if world.plane == "ground" and camera is not None and frame:
+        return footage_camera(camera, frame, size, far_depth=4.0 * max(1.0, float(
+            np.abs(np.asarray(world.bounds[0][2])) / float(camera["focal_px"]))))
     direction = (0.0, 0.0, 1.0) if world.plane == "image" else (0.0, 1.6, 1.0)
     return frame_box(lo, hi, size=size, fov_y=fov_y, direction=direction)

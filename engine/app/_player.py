@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import VspriteError
 from ..render import Camera, Renderer
 from ..sim import FlockSettings, World
-from ._framing import background_for, camera_for
+from ._framing import background_for, camera_for, foreground_for
 
 #: Controllers ``vsprite play --control`` offers, in the order C cycles them.
 CONTROLS = ("mouse", "keyboard", "flock")
@@ -73,11 +73,18 @@ class Player:
         Choice temperature of the world (0 = greedy).
     shadows : bool
         Soft shadows on the tank floor.
+    scale : float or "fit"
+        Creature size relative to the footage: 1 (default) is true size;
+        ``"fit"`` shrinks a crowd to fit the tank (:func:`school_scale`; the
+        factor is in :attr:`scale`).
+    foreground : ndarray, optional
+        A mask of the plate's foreground objects (:func:`foreground_for`):
+        creatures pass behind them.
     """
 
     def __init__(self, bundle, control: str = "mouse", count: int | None = None,
                  size=(1280, 720), seed: int = 0, temperature: float = 0.0,
-                 shadows: bool = False):
+                 shadows: bool = False, scale: float | str = 1.0, foreground=None):
         if control not in CONTROLS:
             raise VspriteError(f"unknown control {control!r} (choose from {', '.join(CONTROLS)})")
         count = (200 if control == "flock" else 1) if count is None else int(count)
@@ -86,7 +93,13 @@ class Player:
         self.bundle = bundle
         self.size = (int(size[0]), int(size[1]))
         self.world = World(bundle, seed=seed, temperature=temperature)
-        scale = school_scale(self.world, count)
+        if scale == "fit":
+            scale = school_scale(self.world, count)
+        scale = float(scale)
+        if not (math.isfinite(scale) and scale > 0):
+            raise VspriteError(f"scale must be finite and > 0, got {scale!r}")
+        #: Creature size relative to the footage (1: true size).
+        self.scale = scale
         self.world.add(count, controller=control, scale=scale)
         self.world.set_flocking(school_settings(self.world.body_size * scale))
         self.control = control
@@ -94,6 +107,9 @@ class Player:
         self._rng = np.random.default_rng([seed, 0xC11])
         self._pointer = None
         self.camera = self.make_camera(self.size)
+        self.foreground_mask = foreground
+        if foreground is not None:
+            foreground_for(bundle, foreground)  # checked now, not when drawing starts
 
     # -- scene --------------------------------------------------------------------
     def make_camera(self, size) -> Camera:
@@ -103,8 +119,10 @@ class Player:
     def make_renderer(self, ctx, size=None) -> Renderer:
         """A renderer for this tank on ``ctx`` (plate background, optional shadows)."""
         shadows = float(self.world.bounds[0][1]) if self.shadows else None
+        foreground = (None if self.foreground_mask is None
+                      else foreground_for(self.bundle, self.foreground_mask))
         return Renderer(ctx, self.bundle, size=size, background=background_for(self.bundle),
-                        shadows=shadows)
+                        shadows=shadows, foreground=foreground)
 
     def resize(self, size) -> None:
         self.size = (int(size[0]), int(size[1]))
@@ -154,6 +172,11 @@ class Player:
         if goal is None:
             return "free play"
         sector = int(round(math.atan2(goal[1], goal[0]) / (math.pi / 4))) % 8
+        # A wall takes the held direction's part into it away (World.wall_slide):
+        # say so, so that a turn along the glass does not look like broken keys.
+        steered = self.world.goal[0] if self.world.n else goal
+        if float(np.dot(steered, goal)) < math.cos(math.radians(20)):
+            return f"{_COMPASS[sector]} (along the wall)"
         return _COMPASS[sector]
 
     def readout(self, fps: float) -> str:

@@ -10,7 +10,8 @@ import argparse
 import importlib
 import sys
 
-from ._run import run_command
+from ._parser import OneLineParser, print_interrupted
+from ._run import EXIT_INTERRUPTED, run_command
 
 #: Modules defining one subcommand each: ``register(subparsers)`` adds a parser
 #: whose default ``func`` runs it. Keep imports in these modules cheap.
@@ -26,15 +27,22 @@ def add_commands(subparsers, modules) -> None:
 
 
 def build_parser(prog: str, description: str, modules) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description=description,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineParser(prog=prog, description=description,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     add_commands(sub, modules)
     return parser
 
 
 def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:  # e.g. while a sub-parser's defaults import numpy
+        print_interrupted(prog, "nothing was written")
+        return EXIT_INTERRUPTED
+    except SystemExit as exc:  # a bad option (its line is printed) or --help:
+        # main() returns the exit status rather than raising, for callers in Python.
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()
@@ -43,6 +51,20 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
 
 
 def main(argv=None) -> int:
-    parser = build_parser("python -m engine", "Play and render vsprite bundles.",
-                          ENGINE_COMMANDS)
-    return dispatch(parser, sys.argv[1:] if argv is None else argv, "vsprite")
+    return run_main(lambda: build_parser("python -m engine", "Play and render vsprite "
+                                         "bundles.", ENGINE_COMMANDS),
+                    sys.argv[1:] if argv is None else argv, "vsprite")
+
+
+def run_main(make_parser, argv, prog: str) -> int:
+    """Build the parser (each subcommand imports what its options need) and dispatch.
+
+    Ctrl-C while the imports run (numpy, numba: a second or more on a cold start) is
+    one line and exit 130, like Ctrl-C during the work itself.
+    """
+    try:
+        parser = make_parser()
+    except KeyboardInterrupt:
+        print_interrupted(prog, "nothing was written")
+        return EXIT_INTERRUPTED
+    return dispatch(parser, argv, prog)

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
-from ._types import picture_size, positive_int
-
+from ._types import bounded, creature_count, number_or_word, picture_size, seed
 
 
 def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> None:
@@ -17,16 +17,48 @@ def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> 
                              "with vsprite)")
     parser.add_argument("--control", choices=CONTROLS, default=default_control,
                         help=f"who steers the creatures (default: {default_control})")
-    parser.add_argument("--count", type=positive_int, default=None,
+    parser.add_argument("--count", type=creature_count, default=None,
                         help="number of creatures (default: 1, or 200 with --control flock)")
     parser.add_argument("--size", type=picture_size, default=(1280, 720), metavar="WxH",
                         help="picture size in pixels (default: 1280x720)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    parser.add_argument("--temperature", type=float, default=0.0,
+    parser.add_argument("--seed", type=seed, default=0, help="random seed (default: 0)")
+    parser.add_argument("--temperature", type=bounded(0, 100), default=0.0,
                         help="variety of frame choices: 0 always takes the cheapest "
                              "transition, ~0.3 adds variety (default: 0)")
+    parser.add_argument("--scale", type=_creature_scale, default=1.0, metavar="S|fit",
+                        help="creature size relative to the footage (default: 1, true "
+                             "size); 'fit' shrinks a crowd to fit the view and prints the "
+                             "factor")
+    parser.add_argument("--foreground", metavar="MASK.png", default=None,
+                        help="a mask of the footage's foreground objects (white where a "
+                             "lamp post or a tripod stands): creatures pass behind them")
     parser.add_argument("--shadows", action="store_true",
                         help="soft shadows on the tank floor (always on for floor footage)")
+
+
+#: ``--scale``: a size factor in (0, 100], or ``fit``.
+_creature_scale = number_or_word("fit", bounded(0, 100, low_open=True, name="scale"))
+
+
+def _read_mask(path):
+    """``--foreground``: the mask image as an (H, W) uint8 array (one line if unreadable)."""
+    import numpy as np
+    from PIL import Image, UnidentifiedImageError
+
+    from ..errors import VspriteError
+
+    try:
+        with Image.open(path) as img:
+            return np.asarray(img.convert("L"))
+    except (OSError, UnidentifiedImageError, ValueError) as exc:
+        raise VspriteError(f"{path}: cannot read the foreground mask ({exc})") from None
+
+
+def bundle_path(args):
+    """The bundle file the options name (the one that ships with vsprite by default)."""
+    from ..bundle import default_bundle_path
+
+    return default_bundle_path() if args.bundle in (None, "default") else args.bundle
 
 
 def make_player(args):
@@ -35,8 +67,14 @@ def make_player(args):
     from ..bundle import load_bundle
 
     bundle = load_bundle(None if args.bundle in (None, "default") else args.bundle)
-    return Player(bundle, control=args.control, count=args.count, size=args.size,
-                  seed=args.seed, temperature=args.temperature, shadows=args.shadows)
+    mask = None if args.foreground is None else _read_mask(args.foreground)
+    player = Player(bundle, control=args.control, count=args.count, size=args.size,
+                    seed=args.seed, temperature=args.temperature, shadows=args.shadows,
+                    scale=args.scale, foreground=mask)
+    if args.scale == "fit":
+        print(f"--scale fit: creatures drawn at {player.scale:.2f}x their footage size",
+              file=sys.stderr)
+    return player
 
 
 def render_clip(player, output, frames: int, fps: float | None = None,

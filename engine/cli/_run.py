@@ -15,8 +15,12 @@ def run_command(func, args, prog: str = "vsprite") -> int:
 
     ``VspriteError`` prints ``prog: error: MESSAGE`` and returns 2. ``KeyboardInterrupt``
     prints one line and returns 130; outputs are written atomically, so nothing
-    half-written is left behind. Any other exception is a bug and propagates.
+    half-written is left behind, and the line names any output that was complete
+    before the interrupt. Any other exception is a bug and propagates.
     """
+    from ..io._atomic import finished_count
+
+    mark = finished_count()
     try:
         return int(func(args) or 0)
     except VspriteError as exc:
@@ -24,7 +28,7 @@ def run_command(func, args, prog: str = "vsprite") -> int:
         print(f"{prog}: error: {message}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
-        print(f"{prog}: interrupted; no output was written", file=sys.stderr)
+        print(f"{prog}: interrupted; {_what_was_written(mark)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `vsprite inspect x --json | head`
         return 0
@@ -32,9 +36,20 @@ def run_command(func, args, prog: str = "vsprite") -> int:
         # Ctrl-C that lands inside a callback from C (numba loading or compiling a
         # kernel, say) surfaces as a SystemError chained to the KeyboardInterrupt.
         if _caused_by_interrupt(exc):
-            print(f"{prog}: interrupted; no output was written", file=sys.stderr)
+            print(f"{prog}: interrupted; {_what_was_written(mark)}", file=sys.stderr)
             return EXIT_INTERRUPTED
         raise
+
+
+def _what_was_written(mark: int) -> str:
+    """The truth after Ctrl-C: outputs already complete stay, nothing else changed."""
+    from ..io._atomic import finished_outputs
+
+    done = finished_outputs(mark)
+    if not done:
+        return "no output was written (existing files are unchanged)"
+    names = ", ".join(str(p) for p in done)
+    return f"wrote {names} before the interrupt; no other output was written"
 
 
 def _caused_by_interrupt(exc: BaseException) -> bool:

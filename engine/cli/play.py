@@ -21,24 +21,31 @@ def register(subparsers):
     import argparse
 
     from ._options import add_scene_options
-    from ._types import positive_int
+    from ._types import frame_count, seconds
 
     p = subparsers.add_parser("play", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scene_options(p, default_control="mouse")
-    p.add_argument("--frames", type=positive_int, default=None,
+    p.add_argument("--frames", type=frame_count, default=None,
                    help="stop after this many frames (default: run until closed)")
     p.add_argument("--fallback-output", default="vsprite-play.mp4", metavar="PATH",
                    help="where the headless clip goes when there is no display "
                         "(default: ./vsprite-play.mp4)")
-    p.add_argument("--fallback-seconds", type=float, default=10.0, metavar="S",
+    p.add_argument("--fallback-seconds", type=seconds, default=10.0, metavar="S",
                    help="length of that clip (default: 10)")
     p.set_defaults(func=run)
 
 
 def run(args):
     from ..app import NoDisplayError, Window
-    from ._options import make_player, render_clip
+    from ..io import check_inputs_and_outputs
+    from ..io._video_writer import output_kind
+    from ._options import bundle_path, make_player, render_clip
+
+    folder = output_kind(args.fallback_output) == "png"
+    check_inputs_and_outputs({"BUNDLE": bundle_path(args)},
+                             {"--fallback-output": args.fallback_output},
+                             folders=("--fallback-output",) if folder else ())
 
     player = make_player(args)
     try:

@@ -16,30 +16,30 @@ def register(subparsers):
     import argparse
 
     from ._options import add_scene_options
-    from ._types import positive_int
+    from ._types import frame_count, output_fps
 
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scene_options(p, default_control="flock")
     p.add_argument("-o", "--output", default="vsprite-render.mp4",
                    help="output .mp4, .gif or folder (default: ./vsprite-render.mp4)")
-    p.add_argument("--frames", type=positive_int, default=300,
+    p.add_argument("--frames", type=frame_count, default=300,
                    help="number of frames (default: 300)")
-    p.add_argument("--fps", type=float, default=None,
+    p.add_argument("--fps", type=output_fps, default=None,
                    help="output frame rate (default: the footage's); the simulation "
                         "still steps at the footage's rate")
     p.set_defaults(func=run)
 
 
 def run(args):
-    from ..errors import VspriteError
-    from ..io import check_output_path
+    from ..io import check_inputs_and_outputs, check_output_path
     from ..io._video_writer import output_kind
-    from ._options import make_player, render_clip
+    from ._options import bundle_path, make_player, render_clip
 
-    if args.fps is not None and not (0 < args.fps <= 240):
-        raise VspriteError(f"--fps must be in (0, 240], got {args.fps}")
-    check_output_path(args.output, directory=output_kind(args.output) == "png")
+    folder = output_kind(args.output) == "png"
+    check_inputs_and_outputs({"BUNDLE": bundle_path(args)}, {"-o": args.output},
+                             folders=("-o",) if folder else ())
+    check_output_path(args.output, directory=folder)
     player = make_player(args)
     path = render_clip(player, args.output, args.frames, fps=args.fps)
     print(f"wrote {path} ({args.frames} frames, {args.size[0]}x{args.size[1]})")

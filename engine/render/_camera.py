@@ -37,6 +37,11 @@ class Camera:
         pixel units of :meth:`project` and :meth:`unproject_to_plane`.
     up : array_like of 3 floats
         World direction that appears upward on screen (default +y).
+    shift : (float, float)
+        Where the optical axis meets the viewport, in normalised device
+        coordinates (-1 .. 1, y up); default the centre ``(0, 0)``. An off-centre
+        axis (a shifted lens) is how :func:`footage_camera` puts the horizon of
+        tilted footage where it was while keeping the camera level.
 
     Attributes are plain and may be changed at any time (the matrices are computed on
     demand), which is how the camera moves: set ``position`` / ``target``, or use
@@ -44,7 +49,8 @@ class Camera:
     """
 
     def __init__(self, position=(0.0, 0.0, 10.0), target=(0.0, 0.0, 0.0), fov_y: float = 40.0,
-                 near: float = 0.1, far: float = 1000.0, size=(1280, 720), up=(0.0, 1.0, 0.0)):
+                 near: float = 0.1, far: float = 1000.0, size=(1280, 720), up=(0.0, 1.0, 0.0),
+                 shift=(0.0, 0.0)):
         self.position = np.asarray(position, dtype=np.float64).copy()
         self.target = np.asarray(target, dtype=np.float64).copy()
         self.up = np.asarray(up, dtype=np.float64).copy()
@@ -52,6 +58,7 @@ class Camera:
         self.near = float(near)
         self.far = float(far)
         self.size = (int(size[0]), int(size[1]))
+        self.shift = (float(shift[0]), float(shift[1]))
 
     # -- frame of the camera ------------------------------------------------------
     @property
@@ -94,6 +101,9 @@ class Camera:
         m = np.zeros((4, 4))
         m[0, 0] = t / aspect
         m[1, 1] = t
+        # Off-axis (shifted lens): ndc = ndc_centred + shift.
+        m[0, 2] = -self.shift[0]
+        m[1, 2] = -self.shift[1]
         m[2, 2] = (f + n) / (n - f)
         m[2, 3] = 2.0 * f * n / (n - f)
         m[3, 2] = -1.0
@@ -137,8 +147,8 @@ class Camera:
         px, py = np.broadcast_arrays(np.asarray(px, dtype=np.float64),
                                      np.asarray(py, dtype=np.float64))
         tan_y = math.tan(math.radians(self.fov_y) / 2.0)
-        sx = (2.0 * px / w - 1.0) * tan_y * (w / h)
-        sy = (1.0 - 2.0 * py / h) * tan_y
+        sx = (2.0 * px / w - 1.0 - self.shift[0]) * tan_y * (w / h)
+        sy = (1.0 - 2.0 * py / h - self.shift[1]) * tan_y
         r, u, f = self.basis()
         d = f + sx[..., None] * r + sy[..., None] * u
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
@@ -190,7 +200,7 @@ class Camera:
 
     def copy(self) -> "Camera":
         return Camera(self.position, self.target, self.fov_y, self.near, self.far, self.size,
-                      self.up)
+                      self.up, self.shift)
 
     def __repr__(self):
         p = ", ".join(f"{v:.3g}" for v in self.position)
@@ -279,3 +289,52 @@ def plate_camera(plate_size, size=(1280, 720), fov_y: float = 40.0, plane_z: flo
     return Camera(position=(0.0, 0.0, plane_z + distance), target=(0.0, 0.0, plane_z),
                   fov_y=fov_y, near=max(1e-3, 0.05 * distance), far=distance + depth + 1.0,
                   size=size)
+
+
+def footage_camera(camera: dict, frame_size, size=(1280, 720), far_depth: float = 50.0
+                   ) -> Camera:
+    """The camera that filmed a floor, in world units (bundle meta ``camera``).
+
+    Ground-plane footage is modelled as a level camera at height ``height`` above
+    the floor ``y = 0``, looking along -z, whose lens is shifted so that the
+    horizon falls on the footage's horizon row (FORMAT.md, "The footage's
+    camera"). Its image of the floor is that of the real, tilted camera: a floor
+    point at ``(X, 0, -F)`` lands on the footage pixel where a creature at
+    lateral offset ``X`` and forward distance ``F`` stood, and a billboard ``s``
+    units tall there is as many pixels tall as the creature was. Level means
+    upright billboards stay upright.
+
+    The viewport shows the footage the way ``ImageLayer(fit="cover")`` shows the
+    plate, so sprites line up with the background whatever the viewport's size.
+
+    Parameters
+    ----------
+    camera : dict
+        ``focal_px``, ``horizon_row``, ``height`` and optionally ``centre``
+        ``[cx, cy]`` (default the image centre).
+    frame_size : (int, int)
+        The footage's ``(W, H)``.
+    size : (int, int)
+        Viewport size in pixels.
+    far_depth : float
+        ``far`` clipping distance, in multiples of the focal length.
+    """
+    fw, fh = float(frame_size[0]), float(frame_size[1])
+    vw, vh = float(size[0]), float(size[1])
+    focal = float(camera["focal_px"])
+    height = float(camera["height"])
+    horizon = float(camera["horizon_row"])
+    cx = float(camera.get("centre", ((fw - 1) / 2.0,))[0])
+    if min(fw, fh, vw, vh, focal, height) <= 0:
+        raise ValueError(f"footage camera needs positive sizes, focal and height, got "
+                         f"frame {frame_size}, viewport {size}, {camera}")
+    cover = max(vw / fw, vh / fh)  # screen px per footage px, as ImageLayer(fit="cover")
+    # Footage pixel centres (u, v) sit at continuous (u + 0.5, v + 0.5); the cover
+    # fit centres the footage in the viewport.
+    axis_x = vw / 2.0 + (cx + 0.5 - fw / 2.0) * cover
+    axis_y = vh / 2.0 + (horizon + 0.5 - fh / 2.0) * cover
+    shift = (2.0 * axis_x / vw - 1.0, 1.0 - 2.0 * axis_y / vh)
+    fov_y = 2.0 * math.degrees(math.atan((vh / 2.0) / (focal * cover)))
+    eye = (0.0, height, 0.0)
+    return Camera(position=eye, target=(0.0, height, -1.0), fov_y=fov_y,
+                  near=max(1e-3, 0.02 * focal), far=far_depth * focal, size=size, shift=shift)

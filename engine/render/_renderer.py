@@ -131,16 +131,21 @@ class _Instances:
 
 
 class Renderer:
-    """Draws sprites of one bundle as billboards, with background, shadows and foreground.
+    """Draws sprites of one or more bundles as billboards, with background, shadows
+    and foreground, all sprites sorted back to front together.
 
     Parameters
     ----------
     ctx : moderngl.Context
         A headless context (:func:`create_headless_context`) or a window's.
-    bundle : engine.bundle.Bundle
+    bundle : engine.bundle.Bundle, or a list of them
         Supplies ``tiles`` (premultiplied RGBA), ``tile_bounds``, ``tile_scale`` and
         optionally the ``background`` plate. The billboard of a sprite is
         ``tile_size / tile_scale`` world units wide (times its per-instance scale).
+        Several bundles (a tank with fish and a crab) are drawn in one
+        depth-sorted pass; :meth:`render`'s ``bundle_index`` says whose tile
+        each sprite shows, and the first bundle supplies the plate and the
+        default ``anchor``.
     size : (int, int) or None
         Size of the renderer's own offscreen framebuffer, ``(width, height)``. ``None``
         (e.g. when drawing only into a window) allocates it on the first offscreen
@@ -150,9 +155,11 @@ class Renderer:
         colour; an ``(H, W, 3|4)`` uint8 image: a screen-filling layer (``fit="cover"``);
         ``"plate"``: the bundle's background plate the same way; an
         :class:`ImageLayer` for full control (e.g. placed in the world).
-    foreground : None, image or ImageLayer
+    foreground : None, image, ImageLayer or list of ImageLayer
         Drawn over the sprites: an RGBA image (straight alpha) over the whole
-        viewport, or an :class:`ImageLayer` placed in the world at a depth.
+        viewport, or :class:`ImageLayer` s placed in the world at a depth, which
+        hide only the sprites behind them (e.g. :func:`occluders_from_mask`: a
+        lamp post of the plate that walkers pass behind).
     shadows : None, bool, float or Shadows
         Soft shadows on a ground plane: ``True`` for the floor ``y = 0``, a float for
         the floor height, or a :class:`Shadows` for full control.
@@ -167,6 +174,11 @@ class Renderer:
         Layers per texture page (default ``GL_MAX_ARRAY_TEXTURE_LAYERS``).
     mipmaps : bool
         Mipmapped, trilinear sampling of tiles (default).
+    anchor : {"centre", "feet"}, optional
+        What a sprite's position is: the centre of its tile (side views), or
+        its contact point, the lowest opaque row of the tile, so that creatures
+        on a floor stand on it. Default: ``"feet"`` for ground-plane bundles
+        (meta ``plane = "ground"``), else ``"centre"``.
 
     Attributes
     ----------
@@ -179,19 +191,37 @@ class Renderer:
 
     def __init__(self, ctx, bundle, size=(1280, 720), background=None, foreground=None,
                  shadows=None, clear_color=(0.0, 0.0, 0.0), alpha_cutoff: float = 0.1,
-                 crop: bool = True, max_layers: int | None = None, mipmaps: bool = True):
+                 crop: bool = True, max_layers: int | None = None, mipmaps: bool = True,
+                 anchor: str | None = None):
         self.ctx = ctx
-        self.bundle = bundle
+        self.bundles = list(bundle) if isinstance(bundle, (list, tuple)) else [bundle]
+        if not self.bundles:
+            raise VspriteError("the renderer needs at least one bundle")
+        bundle = self.bundle = self.bundles[0]
+        for b in self.bundles:
+            if not float(b.tile_scale) > 0:
+                raise VspriteError(f"bundle tile_scale must be positive, got {b.tile_scale}")
         self.tile_size = int(bundle.tiles.shape[1])
         self.tile_scale = float(bundle.tile_scale)
-        if not self.tile_scale > 0:
-            raise VspriteError(f"bundle tile_scale must be positive, got {self.tile_scale}")
         self.world_size = self.tile_size / self.tile_scale
+        # Per bundle: billboard width relative to the first's (folded into the
+        # per-instance scale, so one draw serves every bundle).
+        self._size_ratio = np.array([b.tiles.shape[1] / float(b.tile_scale) / self.world_size
+                                     for b in self.bundles], np.float32)
         self.clear_color = tuple(float(c) for c in clear_color)
         self.alpha_cutoff = float(alpha_cutoff)
         self.crop = bool(crop)
-        self.atlas = TileAtlas(ctx, bundle.tiles, getattr(bundle, "tile_bounds", None),
+        meta = getattr(bundle, "meta", None) or {}
+        if anchor is None:
+            anchor = "feet" if meta.get("plane") == "ground" else "centre"
+        if anchor not in ("centre", "feet"):
+            raise VspriteError(f"unknown anchor {anchor!r} (choose from centre, feet)")
+        self.anchor = anchor
+        self.atlas = TileAtlas(ctx, [b.tiles for b in self.bundles],
+                               [getattr(b, "tile_bounds", None) for b in self.bundles],
                                max_layers=max_layers, mipmaps=mipmaps)
+        self._base = np.asarray(self.atlas.base, np.int64)
+        self._n_tiles = np.asarray(self.atlas.group_sizes, np.int64)
         self.background = self._background_layer(background)
         self.foreground = self._foreground_layer(foreground)
         self.shadows = self._shadow_style(shadows)
@@ -238,10 +268,15 @@ class Renderer:
         return ImageLayer(background, fit="cover")
 
     @staticmethod
-    def _foreground_layer(foreground):
-        if foreground is None or isinstance(foreground, ImageLayer):
-            return foreground
-        return ImageLayer(foreground, fit="stretch")
+    def _foreground_layer(foreground) -> list:
+        if foreground is None:
+            return []
+        if isinstance(foreground, ImageLayer):
+            return [foreground]
+        if isinstance(foreground, (list, tuple)) and all(isinstance(f, ImageLayer)
+                                                         for f in foreground):
+            return list(foreground)
+        return [ImageLayer(foreground, fit="stretch")]
 
     @staticmethod
     def _shadow_style(shadows):
@@ -275,7 +310,7 @@ class Renderer:
         return Camera(**kwargs)
 
     # -- per-frame work -----------------------------------------------------------
-    def _pack(self, camera, positions, sprite_ids, scale, mirror):
+    def _pack(self, camera, positions, sprite_ids, scale, mirror, bundle_index=None):
         """Sort back to front over all pages and fill the instance buffer.
 
         The order is global: a sprite is drawn after every farther one whatever
@@ -292,9 +327,21 @@ class Renderer:
         if n == 0:
             self._batch.count = 0
             return
-        lo, hi = int(ids.min()), int(ids.max())
-        if lo < 0 or hi >= self.atlas.n_tiles:
-            raise ValueError(f"sprite ids must be in 0..{self.atlas.n_tiles - 1}, got {lo}..{hi}")
+        if bundle_index is None:
+            kind = None
+            limit = int(self._n_tiles[0])
+        else:
+            kind = np.broadcast_to(np.asarray(bundle_index), (n,))
+            if kind.dtype.kind not in "iu" or kind.min() < 0 or kind.max() >= len(self.bundles):
+                raise ValueError(f"bundle_index must be integers in 0..{len(self.bundles) - 1}")
+            limit = self._n_tiles[kind]
+        if ids.dtype.kind not in "iu" or ids.min() < 0 or (ids >= limit).any():
+            raise ValueError(f"sprite ids must be in 0..(their bundle's sprites - 1), got "
+                             f"{int(ids.min())}..{int(ids.max())}")
+        if kind is not None:  # global ids into the shared atlas, sizes relative to bundle 0
+            ids = self._base[kind] + ids
+            ratio = self._size_ratio[kind]
+            scale = ratio if scale is None else np.asarray(scale, np.float32) * ratio
 
         # Back to front: the largest view depth first (stable, so ties keep the
         # caller's order and the picture does not flicker).
@@ -362,7 +409,8 @@ class Renderer:
         self._image_vao.render(moderngl.TRIANGLE_STRIP, vertices=4)
 
     def render(self, camera: Camera, positions, sprite_ids, scale=None, mirror=None,
-               target=None, size=None, text: str | None = None, scene=()):
+               target=None, size=None, text: str | None = None, scene=(), bundle_index=None,
+               clear=True):
         """Draw one frame: clear, background, scene objects, shadows, sprites, foreground.
 
         Parameters
@@ -370,9 +418,10 @@ class Renderer:
         camera : Camera
             The view. Its projection uses the aspect ratio of the drawn viewport.
         positions : array_like, (n, 3)
-            Sprite centres (the centre of each tile), world units.
+            Sprite centres (the centre of each tile), or contact points with
+            ``anchor="feet"``, world units.
         sprite_ids : array_like of int, (n,)
-            Tile index of each sprite (``0 .. bundle.n_sprites - 1``).
+            Tile index of each sprite (``0 .. bundle.n_sprites - 1`` of its bundle).
         scale : array_like, (n,), optional
             Per-sprite size factor (default 1).
         mirror : array_like, (n,), optional
@@ -393,6 +442,15 @@ class Renderer:
             sprites behind them are hidden; shadows are depth-tested against them.
             Semi-transparent objects belong after ``render`` instead, drawn into
             the returned framebuffer.
+        bundle_index : int or array_like of int, (n,), optional
+            With several bundles: which bundle each sprite's tile comes from
+            (default: the first).
+        clear : True, False or "depth"
+            ``True`` clears colour and depth first. ``False`` draws over what the
+            target holds, colour and depth: into a frame your game has drawn,
+            whose depth buffer then hides sprites behind its objects. ``"depth"``
+            keeps the colour and clears the depth (a game that drew a 2D
+            backdrop). A background layer, if set, is drawn either way.
 
         Returns
         -------
@@ -405,11 +463,20 @@ class Renderer:
         fbo = self.fbo if target is None else target
         w, h = (fbo.size if size is None else (int(size[0]), int(size[1])))
         aspect = w / h
-        self._pack(camera, positions, sprite_ids, scale, mirror)
+        if clear not in (True, False, "depth"):
+            raise VspriteError(f"clear must be True, False or 'depth', got {clear!r}")
+        self._pack(camera, positions, sprite_ids, scale, mirror, bundle_index)
 
         fbo.use()
         ctx.viewport = (0, 0, w, h)
-        fbo.clear(*self.clear_color, 1.0, depth=1.0, viewport=(0, 0, w, h))
+        if clear is True:
+            fbo.clear(*self.clear_color, 1.0, depth=1.0, viewport=(0, 0, w, h))
+        elif clear == "depth":
+            mask = fbo.color_mask
+            fbo.color_mask = (False, False, False, False)  # glClear honours the mask
+            fbo.clear(depth=1.0, viewport=(0, 0, w, h))
+            fbo.color_mask = mask
+            fbo.use()  # applies the restored mask
         ctx.enable_only(moderngl.BLEND)
         ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
 
@@ -461,6 +528,8 @@ class Renderer:
         _set(prog, "u_bounds", 0)
         _set(prog, "u_bounds_width", self.atlas.bounds_width)
         _set(prog, "u_crop", self.crop)
+        _set(prog, "u_feet", self.anchor == "feet")
+        _set(prog, "u_texel", 1.0 / self.tile_size)
         _set(prog, "u_layers_per_page", self.atlas.layers_per_page)
         pages = tuple(range(1, self._pages_per_draw + 1))
         _set(prog, "u_pages", pages if len(pages) > 1 else pages[0])
@@ -475,10 +544,12 @@ class Renderer:
                 bound_group = group
             self._batch.draw_run(start, count)
 
-        if self.foreground is not None:
-            if self.foreground.rect is None:
-                ctx.enable_only(moderngl.BLEND)
-            self._draw_image(self.foreground, camera, (w, h), aspect)
+        # World-placed layers stay depth-tested against the sprites (they hide
+        # only what is behind them); screen-space ones cover everything.
+        for layer in self.foreground:
+            ctx.enable_only(moderngl.BLEND if layer.rect is None
+                            else moderngl.BLEND | moderngl.DEPTH_TEST)
+            self._draw_image(layer, camera, (w, h), aspect)
         if text:
             ctx.enable_only(moderngl.BLEND)
             self._draw_text(text, (w, h))
@@ -499,7 +570,7 @@ class Renderer:
         self._batch.release()
         self._runs = []
         self.atlas.release()
-        for layer in (self.background, self.foreground):
+        for layer in (self.background, *self.foreground):
             if layer is not None:
                 layer.release()
         self.overlay.release()

@@ -17,10 +17,18 @@ Example
 >>> world.set_pointer((100.0, 50.0, 0.0))
 >>> alpha = world.advance(1 / 60)       # in the game loop, with the frame's dt
 >>> xyz = world.draw_positions(alpha)   # (201, 3) positions; tiles: world.sprite
+>>> came_from, shows, cost = world.last_transitions   # the last step's choices
+
+:func:`measure_quality` measures how well a bundle steers (``vsprite inspect
+BUNDLE --quality``).
 """
 
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
-from ._world import PARALLEL_MIN_SPRITES, World
+from ._quality import QualityReport
+from ._quality import format_report as format_quality
+from ._quality import measure as measure_quality
+from ._world import DEFAULT_NOVELTY, PARALLEL_MIN_SPRITES, RECENT_STEPS, World
 
 __all__ = ["World", "Controller", "Role", "FlockSettings", "keys_to_goal",
-           "PARALLEL_MIN_SPRITES"]
+           "PARALLEL_MIN_SPRITES", "DEFAULT_NOVELTY", "RECENT_STEPS", "QualityReport",
+           "measure_quality", "format_quality"]

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -118,7 +119,15 @@ P_HAS_PRED = 38        # 1 when some sprite is a predator
 P_TRIM_GAIN = 39       # heading trim: radians of trim per radian of error per step
 P_FLOCK_EVERY = 40     # a sprite's flocking goal is recomputed every this many steps
 P_WALL_LOOK = 41       # walls are felt where the sprite will be this many steps ahead
-N_PARAMS = 42
+P_NOVELTY = 42         # cost added to an edge whose target the sprite showed recently
+                       # (sigma * World.novelty; 0: off)
+P_TRIM_WIDTH = 43      # radians: the heading trim's bound, and "heading at the goal"
+                       # (one sector of the bundle's own directions)
+P_BODY_HALF = 44       # half a billboard, world units at scale 1
+P_SLIDE = 45           # 1: player and scripted goals slide along walls (see step_range)
+P_RESTART_ANGLE = 46   # a sector change restarts the blend-in only beyond this angle
+                       # between the two sectors' directions (radians; 0: always)
+N_PARAMS = 47
 
 _TWO_PI = 2.0 * math.pi
 
@@ -132,6 +141,30 @@ PLAN_ROWS = 9          # per-sprite entries of the plan between those passes; a
 FLOCK_LANES = 32       # candidates per SIMD block of the flocking sums
 STRIP_COPY = 4         # slots per copy when building the strips
 GRID_PARALLEL_MIN = 16384  # sprites from which the parallel driver builds the grid in parallel
+
+
+#: Shown tiles each sprite remembers (see ``Memory``): one every
+#: ``RECENT_STRIDE`` steps. A walk that repeats with a period of up to
+#: ``RECENT_STEPS * RECENT_STRIDE`` steps comes back to a remembered tile within
+#: one period, and pays the novelty penalty there: so no such cycle can play on
+#: where the footage offers another way. (Remembering every tile of the last 32
+#: steps instead only pushed the cycles' periods beyond 32: measured on the
+#: default fish, 15% of steered sprites still cycled, with periods 36 to 119.)
+#: ``Memory.seen_bits`` sums the remembered tiles up as one bit each of 64
+#: (``tile % 64``), so that most steps test one word instead of the whole list.
+RECENT_STEPS = 16
+RECENT_STRIDE = 10
+
+#: Per-sprite record of the choice, written by ``step_range``:
+#: ``came_from[k]`` and ``cost[k]``, the last transition's source tile and its
+#: ``edge_cost``; ``recent[k, s]``, the tile chosen at the last step ``t`` with
+#: ``t % RECENT_STRIDE == 0`` and ``(t // RECENT_STRIDE) % RECENT_STEPS == s``
+#: (-1: none yet), which the novelty penalty reads.
+#: ``streak[k]`` counts the revisits of remembered tiles since the walk last
+#: turned away from one: the penalty is ``P_NOVELTY * (1 + streak)``, so a cycle
+#: whose every way out is dear still breaks, at its cheapest way out, within a
+#: few rounds.
+Memory = namedtuple("Memory", ["came_from", "cost", "recent", "streak", "seen_bits"])
 
 
 # --------------------------------------------------------------------------- RNG
@@ -677,8 +710,9 @@ def _xorshift(x):
 def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector, rng,
                heading, scale, script_goal, clamps, trim, velocity, edge_offsets,
                edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
-               free_future, choice_w, choice_e, free_best, obstacles, flock_goal, scratch):
-    """One step of sprites ``start..stop-1``.
+               free_future, choice_w, choice_e, free_best, obstacles, flock_goal, scratch,
+               memory, step):
+    """One step (simulation step ``step``) of sprites ``start..stop-1``.
 
     Per sprite: the goal from its controller (flocking goals come ready from
     ``flock_goal``) plus wall and obstacle steering; the blend-in bookkeeping; the
@@ -724,13 +758,21 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
     goal_eps2 = params[P_GOAL_EPS] * params[P_GOAL_EPS]
     inv_margin = 1.0 / margin if margin > 0.0 else 0.0
     wall_look = params[P_WALL_LOOK]
+    slide = params[P_SLIDE] > 0.0 and margin > 0.0 and wall_gain > 0.0
+    body_half = params[P_BODY_HALF]
+    mid_u = 0.5 * (lo_u + hi_u)
+    mid_v = 0.5 * (lo_v + hi_v)
     inner_lo_u = lo_u + margin  # clear of every wall's margin, now and ahead
     inner_hi_u = hi_u - margin
     inner_lo_v = lo_v + margin
     inner_hi_v = hi_v - margin
     keep = params[P_HEADING_KEEP]
     trim_gain = params[P_TRIM_GAIN]
-    width = _TWO_PI / directions.shape[0]
+    # One sector of the bundle's own directions, also where the world added
+    # tables in between (a finer table set must not narrow what the trim can
+    # correct: the footage may hold no sprite heading near a new direction).
+    width = params[P_TRIM_WIDTH]
+    restart_angle = params[P_RESTART_ANGLE]
     sin_width = math.sin(min(width, 0.5 * math.pi))
     hysteresis = params[P_HYST]
     n_blend = int(params[P_BLEND])
@@ -738,6 +780,15 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
     bin_scale = dir_bin.shape[0] / _TWO_PI
     use_grid = params[P_USE_GRID] > 0.0
     draw = sigma_t > 0.0
+    novelty = params[P_NOVELTY]
+    came_from = memory.came_from
+    chosen_cost = memory.cost
+    recent = memory.recent
+    streak = memory.streak
+    seen_bits = memory.seen_bits
+    n_recent = recent.shape[1]
+    slot = _U((step // RECENT_STRIDE) % n_recent)
+    remember = step % RECENT_STRIDE == 0
 
     # The plan, one row of STEP_BLOCK entries per quantity.
     block = _U(STEP_BLOCK)
@@ -838,6 +889,49 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
                 ou += weight * (ru - side * rv)
                 ov += weight * (rv + side * ru)
                 steered = True
+            # Sliding: a goal from the player, the pointer or a script is what
+            # someone asked for, so a wall does not turn it away; it takes
+            # away only the goal's part into a wall that the sprite will reach
+            # within wall_look steps, measured at the edge of the playable area
+            # (the tank less half a body, so the whole body stays in view). The
+            # rest is the feasible direction nearest the goal: the sprite turns
+            # along the wall and slides. A goal straight into the wall slides
+            # the way the sprite already leans; into a corner, it rests (free
+            # play, which the walls' push keeps off the glass).
+            if slide and n2 > 0.0 and m != MODE_FLOCK:
+                half = body_half * scale[k]
+                edge_lo_u = min(lo_u + half, mid_u)
+                edge_hi_u = max(hi_u - half, mid_u)
+                edge_lo_v = min(lo_v + half, mid_v)
+                edge_hi_v = max(hi_v - half, mid_v)
+                block_u = ((gu > 0.0 and max(pu, fu) >= edge_hi_u)
+                           or (gu < 0.0 and min(pu, fu) <= edge_lo_u))
+                block_v = ((gv > 0.0 and max(pv, fv) >= edge_hi_v)
+                           or (gv < 0.0 and min(pv, fv) <= edge_lo_v))
+                # Past the edge already (the footage's motion carried it on
+                # while it turned): back in, gently, in proportion.
+                if block_u:
+                    gu = (min((edge_lo_u - pu) / max(half, 1e-9), 1.0) if pu < edge_lo_u else
+                          (-min((pu - edge_hi_u) / max(half, 1e-9), 1.0) if pu > edge_hi_u
+                           else 0.0))
+                if block_v:
+                    gv = (min((edge_lo_v - pv) / max(half, 1e-9), 1.0) if pv < edge_lo_v else
+                          (-min((pv - edge_hi_v) / max(half, 1e-9), 1.0) if pv > edge_hi_v
+                           else 0.0))
+                if block_u and not block_v and abs(gv) < 1e-3 and abs(gu) < 0.5:
+                    gv = 1.0 if hv >= 0.0 else -1.0
+                    gv = -gv if (gv > 0.0 and pv >= edge_hi_v) or (gv < 0.0 and pv <= edge_lo_v) else gv
+                if block_v and not block_u and abs(gu) < 1e-3 and abs(gv) < 0.5:
+                    gu = 1.0 if hu >= 0.0 else -1.0
+                    gu = -gu if (gu > 0.0 and pu >= edge_hi_u) or (gu < 0.0 and pu <= edge_lo_u) else gu
+                n2 = gu * gu + gv * gv
+                # The goal stays as asked (or slides): no push off the walls,
+                # unless the sprite would still reach the glass itself within
+                # wall_look steps (a high temperature follows goals loosely):
+                # then the wall decides, as below.
+                soft = wu * wu + wv * wv < 1.0
+                wu = 0.0 if n2 > 0.0 and soft else wu
+                wv = 0.0 if n2 > 0.0 and soft else wv
             walls = wu != 0.0 or wv != 0.0
             if walls or steered:
                 steered = True
@@ -920,9 +1014,18 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
                     # direction term off).
                     if (old < 0 or abs(_wrap(phi - directions[old]))
                             > abs(_wrap(phi - directions[nearest])) + hysteresis):
-                        sector[k] = nearest
-                        blend[k] = n_blend
+                        # The blend-in restarts for a change of goal by about a
+                        # sector of the bundle's own directions, not for a step
+                        # between the finer tables the world solved in between:
+                        # those would restart it twice as often, and a school
+                        # whose goals drift lost its alignment (order 0.96 to
+                        # 0.7 on the default fish).
+                        if old < 0 or (abs(_wrap(directions[nearest] - directions[old]))
+                                       > restart_angle):
+                            blend[k] = n_blend
+                        # The trim belongs to the old lookup: start afresh.
                         trim[k] = 0.0
+                        sector[k] = nearest
                 level = np.int64(blend[k])
 
                 # Heading trim: interpolating two tables blends their costs, and
@@ -934,7 +1037,11 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
                 # that the mean heading converges to the goal itself.
                 flags = scratch[plan_flags + q]
                 aligned = flags > 1.5
-                if level == 0 and trim_gain > 0.0 and flags > 0.5:
+                # Not for flocking: its goal moves every few steps, and an
+                # integrator of the error against a moving goal only winds up
+                # (a school of 200 on the default fish aligned to 0.79 with it,
+                # 0.98 without, with the tables solved between compass ones).
+                if level == 0 and trim_gain > 0.0 and flags > 0.5 and mode[k] != MODE_FLOCK:
                     t = trim[k]
                     # Still turning (not aligned): decay, so as not to wind up.
                     t = t + trim_gain * scratch[plan_err + q] if aligned else t * 0.9
@@ -1016,6 +1123,46 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
                     better = f < best_f
                     best = e if better else best
                     best_f = f if better else best_f
+            # Novelty: an edge back to a tile this sprite showed within the last
+            # RECENT_STEPS steps costs `novelty` more, so that no short cycle
+            # plays on for ever. Only when the cheapest edge is such a one (or
+            # for a draw) are the edges compared again with the penalty: an
+            # unpenalised cheapest edge stays the cheapest.
+            seen = False
+            jb = np.int32(edge_target[best])
+            if (novelty > 0.0 and e1 > e0 + _U(1)
+                    and (seen_bits[k] >> np.uint64(jb & 63)) & np.uint64(1)):
+                count = 0
+                for r in range(RECENT_STEPS):
+                    count += 1 if recent[k, r] == jb else 0
+                seen = count > 0
+            if seen or (draw and novelty > 0.0 and e1 > e0 + _U(1)):
+                b = _U(scratch[plan_b + q])
+                wa = 1.0 - w
+                best_f = np.inf
+                penalty = novelty * (1.0 + streak[k])
+                bits = seen_bits[k]
+                best_hit = False
+                for e in range(e0, e1):
+                    j = _U(edge_target[e])
+                    if level < 0.0:
+                        f = edge_cost[e] + free_future[j]
+                    else:
+                        f = edge_cost[e] + wa * future[lv, j, a] + w * future[lv, j, b]
+                    hit = False
+                    if (bits >> np.uint64(j & _U(63))) & np.uint64(1):
+                        for r in range(RECENT_STEPS):
+                            hit = hit or recent[k, r] == np.int32(j)
+                    f = f + penalty if hit else f
+                    scratch[e - e0] = f
+                    better = f < best_f
+                    best = e if better else best
+                    best_f = f if better else best_f
+                    best_hit = hit if better else best_hit
+                if seen:
+                    # Back to a remembered tile after all: a dearer penalty next
+                    # time; turned away: the streak is over.
+                    streak[k] = streak[k] + 1.0 if best_hit else 0.0
             if draw and e1 > e0 + _U(1):
                 n_out = e1 - e0
                 total = 0.0
@@ -1033,6 +1180,15 @@ def step_range(start, stop, params, pos, prev, sprite, goal, mode, blend, sector
                         best = e0 + r
                         break
             j = _U(edge_target[best])
+            came_from[k] = sprite[k]
+            chosen_cost[k] = edge_cost[best]
+            if remember:
+                recent[k, slot] = np.int32(j)
+                bits = np.uint64(0)
+                for r in range(RECENT_STEPS):
+                    t = recent[k, r]
+                    bits |= np.uint64(1) << np.uint64(t & 63) if t >= 0 else np.uint64(0)
+                seen_bits[k] = bits
             sprite[k] = j
 
             # Move by the chosen sprite's velocity (scaled with the sprite's size).
@@ -1086,7 +1242,7 @@ def _grid_serial(n, params, pos, heading, role, mode, flock_phase, grid, counts)
 
 
 @njit(cache=True)
-def run_steps_serial(first_step, steps, n, params, state, tables, obstacles, grid):
+def run_steps_serial(first_step, steps, n, params, state, tables, obstacles, grid, memory):
     """Simulation steps ``first_step ..`` (``steps`` of them) of sprites
     ``0..n-1``, single-threaded."""
     (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
@@ -1107,7 +1263,7 @@ def run_steps_serial(first_step, steps, n, params, state, tables, obstacles, gri
                    scale, script_goal, clamps, trim, velocity, edge_offsets,
                    edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
                    free_future, choice_w, choice_e, free_best, obstacles, flock_goal,
-                   scratch)
+                   scratch, memory, step)
 
 
 @njit(cache=True, parallel=True)
@@ -1150,7 +1306,7 @@ def _flock_parallel(step, n, n_chunks, params, grid, flock_goal):
 
 
 @njit(cache=True, parallel=True)
-def _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch):
+def _step_parallel(step, n, n_chunks, params, state, tables, obstacles, scratch, memory):
     (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
      script_goal, clamps, trim, flock_goal, flock_phase) = state
     (velocity, edge_offsets, edge_target, edge_cost, directions, dir_bin, dir_inv_gap, future,
@@ -1164,12 +1320,12 @@ def _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch):
                    blend, sector, rng, heading, scale, script_goal, clamps, trim,
                    velocity, edge_offsets, edge_target, edge_cost, directions, dir_bin,
                    dir_inv_gap, future, free_future, choice_w, choice_e, free_best,
-                   obstacles, flock_goal, scratch[c])
+                   obstacles, flock_goal, scratch[c], memory, step)
 
 
 @njit(cache=True)
 def run_steps_parallel(first_step, steps, n, params, state, tables, obstacles, grid,
-                       grid_chunks):
+                       grid_chunks, memory):
     """Simulation steps ``first_step ..`` (``steps`` of them) of sprites
     ``0..n-1``, on all threads (the grid in ``grid_chunks`` chunks)."""
     (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
@@ -1193,4 +1349,4 @@ def run_steps_parallel(first_step, steps, n, params, state, tables, obstacles, g
             else:
                 _grid_serial(n, params, pos, heading, role, mode, flock_phase, grid, counts)
             _flock_parallel(step, n, n_chunks, params, grid, flock_goal)
-        _step_parallel(n, n_chunks, params, state, tables, obstacles, scratch)
+        _step_parallel(step, n, n_chunks, params, state, tables, obstacles, scratch, memory)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 
 import numba
@@ -12,12 +13,17 @@ from ..bundle import BUNDLE_SCHEMA, Bundle, validate
 from ..errors import VspriteError
 from . import _kernels as K
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
+from ._directions import MAX_GAP_DEG, refined_tables
 
 # Below this many sprites the serial kernels win: starting a parallel loop costs
 # more than stepping a few thousand sprites on one core. (Measured on 2 cores,
 # flocking, steps alternating with other work: parallel took 2x the serial time at
 # 2,048 sprites, 1.2x at 4,096, 0.9x at 8,192 and 0.8x at 20,000.)
 PARALLEL_MIN_SPRITES = 8192
+#: World.novelty by default (units of the bundle's sigma); see World.
+DEFAULT_NOVELTY = 0.05
+#: Tiles each sprite remembers for the novelty penalty.
+RECENT_STEPS = K.RECENT_STEPS
 # Grid cells per sprite at most (a huge tank with a tiny neighbour radius would
 # otherwise allocate cells that stay empty); cells then grow beyond the radius.
 _MAX_CELLS_PER_SPRITE = 2
@@ -33,6 +39,11 @@ _DTYPES = {"position": (np.float32, 3), "previous_position": (np.float32, 3),
            "scripted_goal": (np.float32, 2),
            "clamps": (np.int64, 0), "trim": (np.float32, 0),
            "flock_goal": (np.float32, 2), "flock_phase": (np.uint8, 0)}
+# The choice's record and the novelty memory (_kernels.Memory), kept apart from
+# the state tuple so that the kernels read them by name.
+_MEMORY_DTYPES = {"came_from": (np.int32, 0), "cost": (np.float32, 0),
+                  "recent": (np.int32, K.RECENT_STEPS), "streak": (np.float32, 0),
+                  "seen_bits": (np.uint64, 0)}
 
 
 def _readonly(view: np.ndarray) -> np.ndarray:
@@ -72,6 +83,19 @@ class World:
         of the tank.
     capacity : int
         Initial number of sprites the arrays hold; they grow geometrically.
+    novelty : float, optional
+        Penalty, in units of the bundle's ``sigma``, on a transition to a tile the
+        sprite showed within its last ``RECENT_STEPS`` steps (default
+        :data:`DEFAULT_NOVELTY`; 0 turns it off): no short loop plays on for ever,
+        while the choice stays the cheapest edge wherever that is fresh.
+    max_direction_gap : float or None
+        Degrees. Where two of the bundle's table directions are further apart,
+        the world solves tables in between (once per bundle, see
+        ``engine.sim._directions``), so that goals between compass directions
+        are steered as well as goals on them. None: the bundle's tables alone,
+        interpolated as FORMAT.md says.
+    wall_slide : bool
+        Player and scripted goals slide along walls (see :attr:`wall_slide`).
 
     Notes
     -----
@@ -85,7 +109,9 @@ class World:
     """
 
     def __init__(self, bundle: Bundle, bounds=None, seed: int = 0, temperature: float = 0.0,
-                 wall_margin: float | None = None, capacity: int = 64):
+                 wall_margin: float | None = None, capacity: int = 64,
+                 novelty: float | None = None,
+                 max_direction_gap: float | None = MAX_GAP_DEG, wall_slide: bool = True):
         if not isinstance(bundle, Bundle):
             raise VspriteError(f"World needs an engine.Bundle, got {type(bundle).__name__}")
         if bundle.path is None:
@@ -103,9 +129,23 @@ class World:
         self._allocate(max(int(capacity), 1))
         if len(bundle.directions) == 0:
             raise VspriteError(f"{bundle.path or 'bundle'}: the bundle has no direction tables")
-        self._tables = _kernel_tables(bundle)
+        if max_direction_gap is None:
+            tables = bundle.directions, bundle.direction_cost, bundle.value_direction
+        else:
+            tables = refined_tables(bundle, _nonnegative("max_direction_gap",
+                                                         max_direction_gap))
+        #: The table directions the kernels interpolate between (radians): the
+        #: bundle's, plus solved ones in gaps wider than ``max_direction_gap``.
+        self.table_directions = np.asarray(tables[0], np.float64).copy()
+        self._tables = _kernel_tables(bundle, *tables)
         self.step_seconds = 1.0 / bundle.fps
-        self.max_catch_up = 5
+        #: Most steps one :meth:`advance` runs: a quarter second of footage (at
+        #: least 5), so that footage at any frame rate plays at its true speed
+        #: at any display rate, while a long stall does not snowball.
+        self.max_catch_up = max(5, math.ceil(0.25 * bundle.fps))
+        #: Steps :meth:`advance` dropped because of ``max_catch_up`` (it warns
+        #: the first time).
+        self.dropped_steps = 0
         self._accumulator = 0.0
         self._alpha = 0.0
         self.steps = 0
@@ -121,10 +161,22 @@ class World:
         self._params[K.P_ALPHA] = bundle.alpha
         self._params[K.P_BLEND] = bundle.blend_frames
         self._params[K.P_PLANE] = K.PLANE_IMAGE if plane == "image" else K.PLANE_GROUND
-        self._params[K.P_HYST] = 0.25 * (2 * math.pi / len(bundle.directions))
+        self._params[K.P_HYST] = 0.25 * (2 * math.pi / len(self.table_directions))
+        self._params[K.P_TRIM_WIDTH] = 2 * math.pi / len(bundle.directions)
+        # Steps between the solved in-between tables do not restart the blend-in;
+        # a change across most of the bundle's smallest gap does (FORMAT.md's
+        # rule, every sector change, where the bundle's tables are used alone).
+        own = np.sort(np.asarray(bundle.directions, np.float64))
+        own_gap = np.diff(np.append(own, own[0] + 2 * math.pi)).min()
+        refined = len(self.table_directions) > len(own)
+        self._params[K.P_RESTART_ANGLE] = 0.75 * own_gap if refined else 0.0
+        self._params[K.P_BODY_HALF] = 0.5 * self.body_size
+        self.wall_slide = wall_slide
         self._params[K.P_HEADING_KEEP] = 0.8
         self.heading_trim = 0.02
         self.temperature = temperature
+        self.novelty = DEFAULT_NOVELTY if novelty is None else novelty
+        self._log: list | None = None
         self.goal_epsilon = 0.05
         self.wall_gain = 3.0
         self.wall_look = bundle.blend_frames + 15
@@ -155,8 +207,15 @@ class World:
             if name in old:
                 arr[:self._n] = old[name][:self._n]
             self._arrays[name] = arr
+        for name, (dtype, width) in _MEMORY_DTYPES.items():
+            shape = (capacity, width) if width else (capacity,)
+            arr = np.full(shape, -1 if name == "recent" else 0, dtype)
+            if name in old:
+                arr[:self._n] = old[name][:self._n]
+            self._arrays[name] = arr
         self._capacity = capacity
         self._state = tuple(self._arrays[name] for name in _STATE_FIELDS)
+        self._memory = K.Memory(*(self._arrays[name] for name in K.Memory._fields))
         # Flocking grid (see _kernels.grid_scatter): cell offsets (sized in
         # _prepare); per sprite its cell; then in grid order the sprite ids, the
         # snapshot (rows u, v, heading u, heading v), flags, and the flocking
@@ -284,8 +343,51 @@ class World:
         self._params[K.P_SIGMA_T] = self.bundle.sigma * value
 
     @property
+    def novelty(self) -> float:
+        """Cost, in units of ``bundle.sigma``, added to a transition back to a tile
+        shown within the last ``RECENT_STEPS`` steps (0: off)."""
+        return self._novelty
+
+    @novelty.setter
+    def novelty(self, value: float) -> None:
+        self._novelty = _nonnegative("novelty", value)
+        self._params[K.P_NOVELTY] = self.bundle.sigma * self._novelty
+
+    @property
+    def last_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The last step's transitions: ``(from, to, cost)``, each (n,), the tile
+        each sprite left, the tile it shows now and the edge's ``edge_cost``
+        (read-only views; a sprite that has not stepped shows ``from == to``
+        and cost 0)."""
+        return self._view("came_from"), self._view("sprite"), self._view("cost")
+
+    def record_transitions(self, on: bool = True) -> None:
+        """Start (clearing any earlier record) or stop keeping every step's
+        :attr:`last_transitions`; while on, :meth:`step` steps one at a time."""
+        self._log = [] if on else None
+
+    def transition_log(self) -> dict[str, np.ndarray]:
+        """The record since :meth:`record_transitions`: ``from``, ``to`` (int32)
+        and ``cost`` (float32), each (steps, n) for the sprites of the last step
+        (-1 and NaN for sprites added later)."""
+        log = self._log or []
+        out = {"from": np.full((len(log), self._n), -1, np.int32),
+               "to": np.full((len(log), self._n), -1, np.int32),
+               "cost": np.full((len(log), self._n), np.nan, np.float32)}
+        for t, (came, went, cost) in enumerate(log):
+            m = min(len(came), self._n)
+            out["from"][t, :m], out["to"][t, :m], out["cost"][t, :m] = (
+                came[:m], went[:m], cost[:m])
+        return out
+
+    @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The tank as two world points ``(lo, hi)``."""
+        """The tank as two float64 world points ``(lo, hi)``, as they were set.
+
+        Every :attr:`position` (float32) lies inside them exactly: positions are
+        kept inside the nearest float32 values on the inner side of each bound,
+        so ``lo <= world.position <= hi`` holds however the user compares.
+        """
         return self._lo.copy(), self._hi.copy()
 
     def _default_bounds(self):
@@ -304,14 +406,34 @@ class World:
                 # camera lined up with the plate (engine.camera_for) sees all of it.
                 return (-width / 2, -height / 2, -depth), (width / 2, height / 2, 0.0)
             return (-width / 2, -height / 2, -depth / 2), (width / 2, height / 2, depth / 2)
+        camera = self.bundle.meta.get("camera")
+        if camera is not None and self.bundle.meta.get("frame_size"):
+            return self._footage_floor(camera)
         # A floor: x across, z into the picture, a little headroom in y.
         return (-width / 2, 0.0, -height / 2), (width / 2, depth / 2, height / 2)
+
+    def _footage_floor(self, camera):
+        """The floor the footage's camera saw, where its creatures walked.
+
+        Forward distance ``F`` (world ``z = -F``) runs from the picture's bottom
+        edge to the farthest sprite the footage shows (``F = focal * depth``);
+        across, the width of the picture at the median depth (``depth = 1``).
+        Heights up to the camera's.
+        """
+        width, frame_h = (float(v) for v in self.bundle.meta["frame_size"])
+        focal, height = float(camera["focal_px"]), float(camera["height"])
+        bottom_gap = max(frame_h - 0.5 - float(camera["horizon_row"]), 1.0)
+        near = focal * height / bottom_gap
+        depth = self.bundle.depth[np.isfinite(self.bundle.depth)]
+        far = focal * float(depth.max()) * 1.05 if depth.size else 2 * near
+        far = max(far, near * 1.5)
+        return (-width / 2, 0.0, -far), (width / 2, height, -near)
 
     def set_bounds(self, bounds, wall_margin: float | None = None) -> None:
         """Set the tank ``(lo, hi)`` and the wall margin (default: see class).
 
-        Sprites left outside a smaller tank are pushed back in by the safety net
-        at their next step (and counted in :attr:`clamps`).
+        Sprites left outside a smaller tank are moved onto its nearest wall at
+        once, on all three axes (and counted in :attr:`clamps`).
         """
         try:
             lo, hi = (np.asarray(b, np.float64).reshape(3) for b in bounds)
@@ -320,9 +442,16 @@ class World:
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi < lo).any():
             raise VspriteError(f"bounds {lo.tolist()} .. {hi.tolist()} are not a finite box")
         self._lo, self._hi = lo, hi
+        self._lo32, self._hi32 = _inner_float32(lo, hi)
         plane_lo, plane_hi = self._plane_box()
         if ((plane_hi - plane_lo) <= 0).any():
             raise VspriteError("bounds are flat in the motion plane")
+        if hasattr(self, "_arrays") and self._n:
+            pos = self._arrays["position"][:self._n]
+            inside = np.clip(pos, self._lo32, self._hi32)
+            moved = (inside != pos).any(axis=1)
+            self._arrays["clamps"][:self._n] += moved
+            pos[:] = inside
         p = self._params
         p[K.P_LO_U], p[K.P_LO_V] = plane_lo
         p[K.P_HI_U], p[K.P_HI_V] = plane_hi
@@ -336,9 +465,13 @@ class World:
         return self.typical_speed * (self.bundle.blend_frames + 25)
 
     def _plane_box(self):
+        """The kernels' wall box in plane coordinates: the float32-inner bounds
+        (as float64 values that float32 holds exactly), so a sprite clamped onto
+        a wall is stored on the wall, not one rounding step beyond it."""
+        lo, hi = self._lo32.astype(np.float64), self._hi32.astype(np.float64)
         if self.plane == "image":
-            return self._lo[:2].copy(), self._hi[:2].copy()
-        return np.array([self._lo[0], -self._hi[2]]), np.array([self._hi[0], -self._lo[2]])
+            return lo[:2], hi[:2]
+        return np.array([lo[0], -hi[2]]), np.array([hi[0], -lo[2]])
 
     def to_plane(self, points) -> np.ndarray:
         """World points (..., 3) to motion-plane coordinates (..., 2)."""
@@ -346,6 +479,30 @@ class World:
         if self.plane == "image":
             return points[..., :2].copy()
         return np.stack([points[..., 0], -points[..., 2]], -1)
+
+    def from_plane(self, points, like=None) -> np.ndarray:
+        """Motion-plane points (..., 2) to world points (..., 3); the coordinate off
+        the plane comes from the world point ``like`` (default: the tank's
+        middle, or its floor for the ground plane)."""
+        uv = np.asarray(points, np.float64)
+        if like is None:
+            like = 0.5 * (self._lo + self._hi)
+            if self.plane == "ground":
+                like[1] = self._lo[1]
+        like = np.asarray(like, np.float64)
+        out = np.empty(uv.shape[:-1] + (3,))
+        if self.plane == "image":
+            out[..., 0], out[..., 1], out[..., 2] = uv[..., 0], uv[..., 1], like[2]
+        else:
+            out[..., 0], out[..., 1], out[..., 2] = uv[..., 0], like[1], -uv[..., 1]
+        return out
+
+    def playable_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The plane box ``(lo, hi)`` a sprite's centre can reach while its whole
+        body stays inside the tank: the tank less half a body at each wall."""
+        lo, hi = self._plane_box()
+        half = np.minimum(0.5 * self.body_size, 0.5 * (hi - lo))
+        return lo + half, hi - half
 
     @property
     def wall_margin(self) -> float:
@@ -355,6 +512,19 @@ class World:
     @wall_margin.setter
     def wall_margin(self, value: float) -> None:
         self._params[K.P_WALL_MARGIN] = _nonnegative("wall_margin", value)
+
+    @property
+    def wall_slide(self) -> bool:
+        """Keyboard, mouse and scripted goals slide along walls (default): a wall
+        ahead takes away only the goal's part into it, at the edge of
+        :meth:`playable_box`, so the creature turns along the wall and slides
+        instead of turning back. False: the walls push every goal away (as
+        they do for flocking and free play)."""
+        return bool(self._params[K.P_SLIDE])
+
+    @wall_slide.setter
+    def wall_slide(self, value: bool) -> None:
+        self._params[K.P_SLIDE] = 1.0 if value else 0.0
 
     @property
     def wall_gain(self) -> float:
@@ -529,7 +699,7 @@ class World:
         if ((pos < self._lo - 1e-6) | (pos > self._hi + 1e-6)).any():
             raise VspriteError(f"positions must lie inside the bounds {self._lo.tolist()} .. "
                                f"{self._hi.tolist()}")
-        return pos.astype(np.float32)
+        return np.clip(pos.astype(np.float32), self._lo32, self._hi32)
 
     def _spawn_positions(self, count) -> np.ndarray:
         lo, hi = self._lo.copy(), self._hi.copy()
@@ -540,7 +710,7 @@ class World:
         pos = self._spawn_rng.uniform(lo, hi, size=(count, 3))
         if self.plane == "ground":
             pos[:, 1] = self._lo[1]
-        return pos.astype(np.float32)
+        return np.clip(pos.astype(np.float32), self._lo32, self._hi32)
 
     def add(self, count: int = 1, position=None, controller="free", sprite=None,
             role="prey", scale=1.0) -> np.ndarray:
@@ -603,6 +773,11 @@ class World:
         a["trim"][ids] = 0
         a["flock_goal"][ids] = 0
         a["flock_phase"][ids] = ids % self._flock.every
+        a["came_from"][ids] = start
+        a["cost"][ids] = 0
+        a["recent"][ids] = -1
+        a["streak"][ids] = 0
+        a["seen_bits"][ids] = 0
         self._n += count
         self._modes_dirty = True
         return ids
@@ -798,23 +973,31 @@ class World:
         if steps <= 0 or self._n == 0:
             self.steps += max(steps, 0)
             return
+        if self._log is not None and steps > 1:
+            for _ in range(steps):
+                self.step(1)
+            return
         self._prepare()
         parallel = self._n >= PARALLEL_MIN_SPRITES if self.parallel is None else self.parallel
         if parallel:
             K.run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
                                  self._tables, self._obstacles, self._grid,
-                                 numba.get_num_threads())
+                                 numba.get_num_threads(), self._memory)
         else:
             K.run_steps_serial(self.steps, steps, self._n, self._params, self._state,
-                               self._tables, self._obstacles, self._grid)
+                               self._tables, self._obstacles, self._grid, self._memory)
         self.steps += steps
+        if self._log is not None:
+            self._log.append(tuple(np.array(a) for a in self.last_transitions))
 
     def advance(self, dt: float) -> float:
         """Let ``dt`` seconds of display time pass; return the draw interpolation.
 
         Runs as many fixed steps of ``1 / bundle.fps`` seconds as have accumulated
-        (at most ``max_catch_up`` per call, so a stall does not snowball) and
-        returns the fraction of a step left over, for :meth:`draw_positions`.
+        (at most ``max_catch_up`` per call, so a stall does not snowball: steps
+        beyond it are dropped, counted in :attr:`dropped_steps`, with a warning
+        the first time) and returns the fraction of a step left over, for
+        :meth:`draw_positions`.
         """
         dt = float(dt)
         if not (math.isfinite(dt) and dt >= 0):
@@ -822,7 +1005,13 @@ class World:
         self._accumulator += dt
         steps = int(self._accumulator / self.step_seconds)
         if steps > self.max_catch_up:
-            self._accumulator -= (steps - self.max_catch_up) * self.step_seconds
+            dropped = steps - self.max_catch_up
+            if not self.dropped_steps:
+                warnings.warn(f"World.advance: {steps} steps were due, max_catch_up is "
+                              f"{self.max_catch_up}; dropping {dropped} (the simulation "
+                              f"runs slower than real time)", RuntimeWarning, stacklevel=2)
+            self.dropped_steps += dropped
+            self._accumulator -= dropped * self.step_seconds
             steps = self.max_catch_up
         self.step(steps)
         self._accumulator = max(self._accumulator - steps * self.step_seconds, 0.0)
@@ -847,7 +1036,7 @@ class World:
                 f"{self._lo.tolist()}..{self._hi.tolist()}>")
 
 
-def _kernel_tables(bundle: Bundle) -> tuple:
+def _kernel_tables(bundle: Bundle, directions, direction_cost, value_direction) -> tuple:
     """The bundle's tables in the layout the step kernel reads.
 
     ``future[n, j, d]`` is the part of ``F^n_d[i->j]`` that depends on the target
@@ -858,15 +1047,15 @@ def _kernel_tables(bundle: Bundle) -> tuple:
     greedy choice's tables (``_kernels.choice_tables``).
     """
     alpha = np.float64(bundle.alpha)
-    value = bundle.value_direction.astype(np.float64)               # (D, L, N)
+    value = np.asarray(value_direction, np.float64)                 # (D, L, N)
     future = np.empty((value.shape[1],) + value.shape[2:] + value.shape[:1], np.float32)
-    future[0] = (bundle.direction_cost.astype(np.float64) + alpha * value[:, 0]).T
+    future[0] = (np.asarray(direction_cost, np.float64) + alpha * value[:, 0]).T
     for level in range(1, value.shape[1]):
         future[level] = (alpha * value[:, level - 1]).T
     # Direction lookup: dir_bin[i] is the last direction at or before the start
     # of angle bin i (the last direction for bins before the first one), and
     # dir_inv_gap[d] the inverse angle from direction d to the next one.
-    directions = bundle.directions.astype(np.float32)
+    directions = np.asarray(directions, np.float32)
     n_bins = 4096
     starts = np.arange(n_bins) * (2 * np.pi / n_bins)
     dir_bin = np.searchsorted(directions.astype(np.float64), starts, side="right") - 1
@@ -888,6 +1077,18 @@ def _kernel_tables(bundle: Bundle) -> tuple:
         np.ascontiguousarray(future),
         free_future,
     ) + K.choice_tables(edge_offsets, edge_target, edge_cost, future, free_future)
+
+
+def _inner_float32(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The float32 box just inside the float64 box ``lo .. hi``: each bound
+    rounded towards the inside, so float32 positions clipped to it compare
+    inside ``lo .. hi`` exactly (float32 rounding alone can land a wall
+    position one ulp outside)."""
+    lo32, hi32 = lo.astype(np.float32), hi.astype(np.float32)
+    lo32 = np.where(lo32 < lo, np.nextafter(lo32, np.float32(np.inf)), lo32)
+    hi32 = np.where(hi32 > hi, np.nextafter(hi32, np.float32(-np.inf)), hi32)
+    # A box thinner than one float32 step keeps a single value.
+    return lo32, np.maximum(hi32, lo32)
 
 
 def _nonnegative(name, value) -> float:

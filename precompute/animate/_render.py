@@ -16,7 +16,9 @@ def scene_camera(plan):
     pixel, centred on the origin, as the real-time world's default tank) at
     margin 1, so that a screen-filling plate lines up with world positions when
     the output has the plate's aspect ratio. ``auto``: frames the box around all
-    trajectories, grown by half a billboard, at margin 1.15. Framing looks from
+    trajectories, grown by half a billboard, at margin 1.15. ``box = "plate"`` on
+    floor footage whose bundle records the footage's camera is that camera.
+    Framing looks from
     ``direction`` (default: straight on for an image-plane bundle, from above and
     in front for a ground plane).
     """
@@ -31,6 +33,13 @@ def scene_camera(plan):
                       target=np.asarray(cam.target) * sc, fov_y=cam.fov,
                       near=0.05 * p.body, far=1e4 * p.body + 1e3, size=size, up=cam.up)
     if cam.mode == "box":
+        footage = p.bundle.meta.get("camera")
+        if cam.box == "plate" and p.plane == "ground" and footage and cam.direction is None \
+                and p.bundle.meta.get("frame_size"):
+            # Floor footage: the footage's own camera lines the plate up with the
+            # floor (a motion-plane point (X, F) is where the footage showed it).
+            from engine.render import footage_camera
+            return footage_camera(footage, p.bundle.meta["frame_size"], size)
         if cam.box == "plate":
             plate = getattr(p.bundle, "background", None)
             if plate is None:

@@ -28,6 +28,14 @@ CONSTRAINT_TYPES = ("location", "path", "anti-collision", "frame", "area", "velo
 _ALIASES = {"collision": "anti-collision", "anticollision": "anti-collision",
             "pose": "frame", "heading": "velocity", "reverse": "backward"}
 SEARCH_METHODS = ("beam", "random")
+#: Longest animation, seconds, and fastest frame rate: the planner holds per-step
+#: arrays for every sprite, and an hour at 240 fps is already far more than any
+#: scripted scene needs.
+MAX_DURATION = 3600.0
+MAX_FPS = 240.0
+#: A start this many tank sizes beyond the tank's edge is a typo (a scene in
+#: pixels read with ``units = "body"``, say), not a sprite swimming in from outside.
+FAR_OUTSIDE = 1.0
 UNITS = ("world", "body")
 
 _COMMON_KEYS = ("type", "name", "sprite", "sprites", "weight", "time")
@@ -133,11 +141,58 @@ class Scene:
         """A :class:`VspriteError` ``file:line: key: message`` for the key ``path``."""
         return _error(self.file, self.lines, tuple(path), message)
 
+    def input_files(self) -> dict:
+        """``{label: path}`` of the files the scene reads besides itself (images)."""
+        files = {}
+        bg = self.output.background
+        if isinstance(bg, str) and bg not in ("plate", "auto") and not bg.startswith("#"):
+            files["[output].background"] = self.base_dir / bg
+        for c in self.constraints:
+            if c.options.get("mask"):
+                files[f"constraints[{c.index}].mask"] = self.base_dir / c.options["mask"]
+        return files
+
+    def check_starts(self, starts, lo, hi) -> None:
+        """Refuse a start position far outside the tank ``lo..hi`` (world units, u/v).
+
+        ``starts`` are the sprites' start positions in world units, in scene order.
+        """
+        lo = [float(v) for v in lo]
+        hi = [float(v) for v in hi]
+        size = [max(h - l, 1e-9) for l, h in zip(lo, hi)]
+        for spec, (u, v) in zip(self.sprites, starts):
+            outside = max((lo[0] - u) / size[0], (u - hi[0]) / size[0],
+                          (lo[1] - v) / size[1], (v - hi[1]) / size[1])
+            if outside > FAR_OUTSIDE:
+                units = "; the scene counts in body lengths" if self.units == "body" else ""
+                raise self.error(spec.path + ("start",),
+                                 f"start {list(spec.start)} is far outside the tank "
+                                 f"(u {lo[0]:.4g}..{hi[0]:.4g}, v {lo[1]:.4g}..{hi[1]:.4g} "
+                                 f"in world units{units})")
+
+    def check_steps(self, fps: float) -> None:
+        """Refuse an animation with more steps than :data:`MAX_DURATION` at :data:`MAX_FPS`."""
+        if not (0 < fps <= MAX_FPS):
+            raise self.error(("output", "fps"), f"frame rate {fps:g} is out of range "
+                                                f"(0, {MAX_FPS:g}]")
+        if self.output.duration * fps > MAX_DURATION * MAX_FPS:
+            raise self.error(("output",), f"{self.output.duration:g} s at {fps:g} fps is too "
+                                          f"long an animation")
+
     def sprite_index(self, sprite_id: str) -> int:
         for i, s in enumerate(self.sprites):
             if s.id == sprite_id:
                 return i
         raise KeyError(sprite_id)
+
+
+def _polygon_is_degenerate(points) -> bool:
+    """Zero area (shoelace) relative to the size of the polygon's bounding box."""
+    xs = [float(p[0]) for p in points]
+    ys = [float(p[1]) for p in points]
+    area = 0.5 * abs(sum(xs[i] * ys[i - 1] - xs[i - 1] * ys[i] for i in range(len(xs))))
+    span = max(max(xs) - min(xs), max(ys) - min(ys))
+    return span == 0 or area <= 1e-9 * span * span
 
 
 def _error(file, lines, path, message) -> VspriteError:
@@ -250,7 +305,7 @@ class _Reader:
             raise self.error(path, f"must be a number, got {v!r}")
         if integer and not (isinstance(v, int) or float(v).is_integer()):
             raise self.error(path, f"must be a whole number, got {v!r}")
-        if not math.isfinite(v):
+        if isinstance(v, float) and not math.isfinite(v):  # (an int is finite, any size)
             raise self.error(path, f"must be finite, got {v!r}")
         if lo is not None and (v <= lo if lo_open else v < lo):
             raise self.error(path, f"must be {'>' if lo_open else '>='} {lo}, got {v!r}")
@@ -317,17 +372,22 @@ _REQUIRED = object()
 def _parse_output(r: _Reader, t: dict) -> OutputSpec:
     p = ("output",)
     r.only(t, p, ("duration", "frames", "fps", "size", "background", "shadows"))
-    fps = r.number(t, p + ("fps",), None, lo=0, lo_open=True)
+    fps = r.number(t, p + ("fps",), None, lo=0, lo_open=True, hi=MAX_FPS)
     if ("duration" in t) == ("frames" in t):
         raise r.error(p, "give exactly one of 'duration' (seconds) or 'frames'")
     if "duration" in t:
-        duration = r.number(t, p + ("duration",), _REQUIRED, lo=0, lo_open=True)
+        duration = r.number(t, p + ("duration",), _REQUIRED, lo=0, lo_open=True,
+                            hi=MAX_DURATION)
     else:
-        frames = r.number(t, p + ("frames",), _REQUIRED, lo=2, integer=True)
+        frames = r.number(t, p + ("frames",), _REQUIRED, lo=2, integer=True,
+                          hi=int(MAX_DURATION * MAX_FPS))
         if fps is None:
             raise r.error(p + ("frames",), "'frames' needs 'fps' (or give 'duration' in "
                                            "seconds)")
         duration = frames / fps
+        if duration > MAX_DURATION:
+            raise r.error(p + ("frames",), f"{frames} frames at {fps:g} fps last longer than "
+                                           f"{MAX_DURATION:g} s")
     size = t.get("size", [960, 540])
     sv = r.vector(size, p + ("size",), (2,))
     if not all(float(x).is_integer() and 16 <= x <= 8192 for x in sv):
@@ -586,6 +646,9 @@ def _parse_constraint(r: _Reader, t: dict, p: tuple, index: int, sprites, durati
             if len(poly) < 3:
                 raise r.error(p + ("polygon",), f"a polygon needs at least 3 points, got "
                                                 f"{len(poly)}")
+            if _polygon_is_degenerate(poly):
+                raise r.error(p + ("polygon",), "the polygon has no area (its points lie on "
+                                                "one line); no sprite could stay inside it")
             o["polygon"] = poly
             if "extent" in t:
                 raise r.error(p + ("extent",), "'extent' applies only to a mask image")

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from engine.cli import ENGINE_COMMANDS, build_parser, dispatch
+# No import of engine (numpy, a tenth of a second) at module level: the console
+# script imports this module before main() runs, and a Ctrl-C during an import
+# there would be a traceback. main() does the imports where Ctrl-C is handled.
 
 DESCRIPTION = """\
 Turn video of a real animal into a steerable, real-time game character.
@@ -33,6 +35,43 @@ OFFLINE_COMMANDS = (
 
 
 def main(argv=None) -> int:
-    modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
-    parser = build_parser("vsprite", DESCRIPTION, modules)
-    return dispatch(parser, sys.argv[1:] if argv is None else argv, "vsprite")
+    argv = sys.argv[1:] if argv is None else argv
+    with _StartupInterrupt() as startup:
+        from engine.cli import ENGINE_COMMANDS, build_parser
+
+        modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
+        parser = build_parser("vsprite", DESCRIPTION, modules)
+    if startup.interrupted:
+        print("vsprite: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    from engine.cli import dispatch
+
+    return dispatch(parser, argv, "vsprite")
+
+
+class _StartupInterrupt:
+    """Ctrl-C while the imports run (numpy, numba: a second or more on a cold start)
+    is noted, whatever it surfaces as: a KeyboardInterrupt, or an ImportError of the
+    extension module whose import it cut short (numpy's do that)."""
+
+    def __init__(self):
+        self.interrupted = False
+
+    def _on_sigint(self, signum, frame):
+        self.interrupted = True
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        import signal
+
+        self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        import signal
+
+        signal.signal(signal.SIGINT, self._previous)
+        if kind is not None and (self.interrupted or issubclass(kind, KeyboardInterrupt)):
+            self.interrupted = True
+            return True  # swallowed: main() says so in one line
+        return False

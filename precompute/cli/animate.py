@@ -23,7 +23,7 @@ examples:
 
 
 def register(subparsers):
-    from engine.cli._types import picture_size
+    from engine.cli._types import bounded, output_fps, picture_size, seed
 
     p = subparsers.add_parser("animate", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -38,16 +38,17 @@ def register(subparsers):
     p.add_argument("--report", action="store_true",
                    help="print the cost breakdown per constraint and per sprite")
     group = p.add_argument_group("search (override the scene's [search] table)")
-    group.add_argument("--seed", type=int, help="random seed")
-    group.add_argument("--beam-width", type=int, metavar="B", help="beam width")
-    group.add_argument("--iterations", type=int, metavar="N",
+    group.add_argument("--seed", type=seed, help="random seed")
+    group.add_argument("--beam-width", type=bounded(1, 4096, integer=True), metavar="B",
+                       help="beam width")
+    group.add_argument("--iterations", type=bounded(0, 10**7, integer=True), metavar="N",
                        help="hill-climbing replacements tried per sprite (0: beam only)")
-    group.add_argument("--time-budget", type=float, metavar="S",
+    group.add_argument("--time-budget", type=bounded(0, 86400, low_open=True), metavar="S",
                        help="seconds of search at most")
     group.add_argument("--method", choices=("beam", "random"),
                        help="initial search: beam search or random play")
     group = p.add_argument_group("output (override the scene's [output] table)")
-    group.add_argument("--fps", type=float, help="output frame rate")
+    group.add_argument("--fps", type=output_fps, help="output frame rate")
     group.add_argument("--size", type=picture_size, metavar="WxH",
                        help="output size in pixels, e.g. 1280x720")
     p.set_defaults(func=run)
@@ -79,16 +80,21 @@ def run(args):
 
     from engine.bundle import default_bundle_path, load_bundle
     from engine.errors import VspriteError
-    from engine.io import atomic_output, check_output_path
+    from engine.io import atomic_output, check_inputs_and_outputs, check_output_path
     from engine.io._video_writer import output_kind
     from precompute.animate import build_problem, load_scene, plan_scene, render_plan
 
     if not (args.output or args.plan or args.report):
         raise VspriteError("nothing to do: give -o OUT, --plan JSON or --report")
-    if args.fps is not None and not args.fps > 0:
-        raise VspriteError(f"--fps {args.fps} must be > 0")
     overrides = _overrides(args)
+    bundle_path = default_bundle_path() if args.bundle == "default" else Path(args.bundle)
+    folder = bool(args.output) and output_kind(args.output) == "png"
+    inputs = {"BUNDLE": bundle_path, "SCENE": args.scene}
+    outputs = {"-o": args.output, "--plan": args.plan}
+    check_inputs_and_outputs(inputs, outputs, folders=("-o",) if folder else ())
     scene = load_scene(args.scene)
+    # The images the scene names (a background, masks) are inputs too.
+    check_inputs_and_outputs(scene.input_files(), outputs, folders=("-o",) if folder else ())
     if args.fps is not None or args.size is not None:
         scene.output = replace(scene.output, fps=args.fps or scene.output.fps,
                                size=args.size or scene.output.size)
@@ -97,9 +103,10 @@ def run(args):
         check_output_path(args.output, directory=(kind == "png"))
     if args.plan:
         check_output_path(args.plan)
-    bundle_path = default_bundle_path() if args.bundle == "default" else Path(args.bundle)
     bundle = load_bundle(bundle_path)
+    scene.check_steps(float(bundle.fps))  # the plan steps at the footage's rate
     problem = build_problem(scene, bundle)
+    scene.check_starts(problem.starts, *_tank(bundle, problem.body))
     progress = None  # tqdm decides: bars on a terminal only
     plan = plan_scene(scene, bundle, progress=progress, problem=problem, **overrides)
 
@@ -116,6 +123,18 @@ def run(args):
               f"{'s' if len(scene.sprites) != 1 else ''}, cost {plan.stats['cost']:.4g}",
               file=sys.stderr)
     return 0
+
+
+def _tank(bundle, body: float):
+    """The tank in the motion plane (u, v), world units: the background plate's
+    extent, centred on the origin as the engine's tank; with no plate, a box 100
+    body lengths across (the scene itself says where things are)."""
+    plate = getattr(bundle, "background", None)
+    if plate is not None:
+        h, w = plate.shape[:2]
+    else:
+        w = h = 100.0 * body
+    return (-w / 2, -h / 2), (w / 2, h / 2)
 
 
 def format_report(plan) -> str:

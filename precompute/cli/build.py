@@ -42,55 +42,62 @@ def add_build_options(parser: argparse.ArgumentParser) -> None:
     Options whose flag the parser already has (``--seed`` in ``vsprite make``) are
     shared rather than added twice.
     """
+    from engine.cli._types import bounded, discount, seed, weight
+
     opts, weights = _defaults()
     group = parser.add_argument_group("build: transition costs")
-    _add(group, "--image-weight", type=float, default=weights.image, metavar="W",
+    _add(group, "--image-weight", type=weight, default=weights.image, metavar="W",
          help=f"weight of the premultiplied RGB difference (default {weights.image})")
-    _add(group, "--alpha-weight", type=float, default=weights.alpha, metavar="W",
+    _add(group, "--alpha-weight", type=weight, default=weights.alpha, metavar="W",
          help=f"weight of the alpha (silhouette) difference (default {weights.alpha})")
-    _add(group, "--velocity-weight", type=float, default=weights.velocity, metavar="W",
+    _add(group, "--velocity-weight", type=weight, default=weights.velocity, metavar="W",
          help=f"weight of the velocity difference, in typical speeds (default "
               f"{weights.velocity})")
-    _add(group, "--area-weight", type=float, default=weights.area, metavar="W",
+    _add(group, "--area-weight", type=weight, default=weights.area, metavar="W",
          help=f"weight of the relative area difference (default {weights.area})")
-    _add(group, "--window", type=int, default=opts.window, metavar="M",
+    _add(group, "--window", type=bounded(1, 16, integer=True), default=opts.window, metavar="M",
          help=f"dynamics window half-width: 1 = the two-tap C[i->j] = D[i,j-1]/2 + "
               f"D[i+1,j]/2, larger = binomial over 2M frames (default {opts.window})")
-    _add(group, "--top-k", type=int, default=opts.top_k, metavar="K",
+    _add(group, "--top-k", type=bounded(1, 1000, integer=True), default=opts.top_k, metavar="K",
          help=f"candidate successors kept per sprite (default {opts.top_k})")
     group = parser.add_argument_group("build: graph")
-    _add(group, "--keep-ratio", type=float, default=opts.keep_ratio, metavar="R",
+    _add(group, "--keep-ratio", type=bounded(0, 1, low_open=True), default=opts.keep_ratio,
+         metavar="R",
          help=f"keep a jump if its probability is at least R times the original "
               f"transition's (default {opts.keep_ratio}; smaller keeps more)")
-    _add(group, "--local-window", type=int, default=opts.local_window, metavar="L",
+    _add(group, "--local-window", type=bounded(0, 1000, integer=True), default=opts.local_window,
+         metavar="L",
          help=f"keep only jumps that are the best within +-L sprites of their run "
               f"(default {opts.local_window})")
-    _add(group, "--sigma", type=float, default=opts.sigma, metavar="S",
+    _add(group, "--sigma", type=bounded(0, 1000, low_open=True), default=opts.sigma, metavar="S",
          help=f"temperature of exp(-F/sigma), in mean candidate costs (default "
               f"{opts.sigma})")
-    _add(group, "--power", type=float, default=opts.power, metavar="P",
+    _add(group, "--power", type=bounded(1, 8), default=opts.power, metavar="P",
          help=f"edge cost is C**P; larger P penalises one bad jump more than several "
               f"mediocre ones (default {opts.power})")
     group = parser.add_argument_group("build: steering tables")
-    _add(group, "--alpha", type=float, default=opts.alpha, metavar="A",
+    _add(group, "--alpha", type=discount, default=opts.alpha, metavar="A",
          help=f"discount of the future cost, in (0, 1) (default {opts.alpha})")
-    _add(group, "--directions", type=int, default=opts.directions, metavar="D",
+    _add(group, "--directions", type=bounded(1, 64, integer=True), default=opts.directions,
+         metavar="D",
          help=f"compass directions, at k*360/D degrees counter-clockwise from east "
               f"(default {opts.directions})")
-    _add(group, "--blend-frames", type=int, default=opts.blend_frames, metavar="N",
+    _add(group, "--blend-frames", type=bounded(0, 100, integer=True), default=opts.blend_frames,
+         metavar="N",
          help=f"transitions after a change of direction that ignore the direction term "
               f"(default {opts.blend_frames})")
-    _add(group, "--delta", type=float, default=opts.delta, metavar="X",
+    _add(group, "--delta", type=bounded(0, 1000), default=opts.delta, metavar="X",
          help=f"direction cost per radian of heading error, in mean edge costs "
               f"(default {opts.delta})")
-    _add(group, "--still-speed", type=float, default=opts.still_speed, metavar="F",
+    _add(group, "--still-speed", type=bounded(0, 100), default=opts.still_speed, metavar="F",
          help=f"below F times the median speed a sprite's heading counts less "
               f"(default {opts.still_speed})")
-    _add(group, "--tolerance", type=float, default=opts.tolerance, metavar="T",
+    _add(group, "--tolerance", type=bounded(0, 1, low_open=True), default=opts.tolerance,
+         metavar="T",
          help=f"value iteration stops at a Bellman residual of T mean edge costs "
               f"(default {opts.tolerance:g})")
     group = parser.add_argument_group("build: output")
-    _add(group, "--seed", type=int, default=opts.seed,
+    _add(group, "--seed", type=seed, default=opts.seed,
          help=f"seed of the sample rollouts in the bundle's statistics; the build itself "
               f"is deterministic (default {opts.seed})")
     _add(group, "--compress", action="store_true",
@@ -154,6 +161,41 @@ def build_from_args(args, sprites, source: str | None = None, command: str = "bu
                         producer=producer_text(command, source or "sprites"))
 
 
+#: Limits on what a bundle's metadata derives from the .sprites file and the
+#: options: a frame rate of 0 or a tile scale of 0 would write a bundle that
+#: loads and then divides by zero at play time.
+DERIVED_LIMITS = {
+    "fps": (0.0, 1000.0),
+    "tile_scale": (0.0, 1e6),
+    "sigma": (0.0, 1e30),
+}
+
+
+def check_derived(meta: dict, source) -> None:
+    """Refuse, in one line, a build whose derived values are not finite and sane.
+
+    ``meta`` is the bundle's metadata (or the .sprites file's, before the build);
+    ``source`` names the input file in the message.
+    """
+    import math
+
+    from engine.errors import VspriteError
+
+    for key, (low, high) in DERIVED_LIMITS.items():
+        if key not in meta:
+            continue
+        value = meta[key]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                or not math.isfinite(value) or not low < value <= high:
+            raise VspriteError(f"{source}: {key} = {value!r} is not usable (must be in "
+                               f"({low:g}, {high:g}])")
+    for key in ("delta", "still_speed", "alpha", "p"):
+        value = meta.get(key)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise VspriteError(f"{source}: the build derived {key} = {value!r}; the input or "
+                               f"the options are out of range")
+
+
 def summary_line(built, path) -> str:
     stats = built.meta["stats"]
     return (f"{path}: {stats['sprites']} sprites ({100 * stats['scc_fraction']:.0f}% of "
@@ -174,15 +216,18 @@ def register(subparsers):
 def run(args):
     from pathlib import Path
 
-    from engine.io import check_output_path
+    from engine.io import check_inputs_and_outputs, check_output_path
     from precompute.extract._sprites_file import load_sprites
 
     source = Path(args.sprites)
     output = Path(args.output) if args.output else source.with_suffix(".vsb")
     options_from_args(args)  # bad options fail before any work
+    check_inputs_and_outputs({"SPRITES": source}, {"-o": output})
     check_output_path(output)
     sprites = load_sprites(source)
+    check_derived(sprites.meta, source)
     built = build_from_args(args, sprites, source=str(source))
+    check_derived(built.meta, source)
     built.save(output)
     print(summary_line(built, output), file=sys.stderr)
     return 0

@@ -25,7 +25,7 @@ def add_extract_options(parser) -> None:
 
     Not added: the positional input and ``-o`` (each command has its own).
     """
-    from engine.cli._types import nonnegative_float, positive_float, positive_int
+    from engine.cli._types import bounded, positive_float, positive_int
     from precompute.footage import add_footage_options
 
     add_footage_options(parser)
@@ -34,38 +34,48 @@ def add_extract_options(parser) -> None:
                    help="median (default: per-pixel median of a subsample), running (running "
                         "median, for slow lighting drift), an image file of the empty scene, "
                         "or a key colour such as '#00ff00'")
-    g.add_argument("--threshold", type=positive_float, default=None,
+    g.add_argument("--threshold", type=bounded(0, 442, low_open=True), default=None,
                    help="colour distance (0..441) above which a pixel is foreground "
                         "(default: automatic, 4x the local noise level)")
-    g.add_argument("--objects", type=positive_int, default=1, metavar="N",
+    g.add_argument("--objects", type=bounded(1, 64, integer=True), default=1, metavar="N",
                    help="creatures to track at once (default 1)")
     g.add_argument("--min-area", type=positive_float, default=None, metavar="PX",
                    help="smallest blob kept, in pixels (default 0.05%% of the frame, >= 30)")
-    g.add_argument("--tile", type=positive_int, default=64, metavar="PX",
+    g.add_argument("--tile", type=bounded(8, 1024, integer=True), default=64, metavar="PX",
                    help="tile size in pixels (default 64)")
-    g.add_argument("--plane", choices=("image", "ground"), default="image",
-                   help="motion plane: image (side view, default) or ground (a floor seen "
-                        "obliquely: depth from the row of the lowest point)")
+    g.add_argument("--plane", choices=("auto", "image", "ground"), default="auto",
+                   help="motion plane: auto (default: a floor when the creatures grow "
+                        "towards the bottom of the picture or walk on one line, else a "
+                        "side view; prints why), image (side view) or ground (a floor "
+                        "seen at an angle: depth from the row of the feet)")
     g.add_argument("--depth-cue", choices=("area", "row", "fused"), default=None,
                    help="depth from 1/sqrt(area), from the image row of the lowest point, or "
                         "both fused (default: area for --plane image, row for ground)")
-    g.add_argument("--horizon", type=float, default=None, metavar="ROW",
+    g.add_argument("--horizon", type=bounded(-1e5, 1e5), default=None, metavar="ROW",
                    help="horizon row for the row cue (default: fitted from the footage)")
-    g.add_argument("--fov", type=positive_float, default=60.0, metavar="DEG",
+    g.add_argument("--fov", type=bounded(1, 179, low_open=True, high_open=True), default=60.0,
+                   metavar="DEG",
                    help="horizontal field of view, for the ground plane's forward axis "
                         "(default 60)")
-    g.add_argument("--feather", type=nonnegative_float, default=1.0, metavar="PX",
+    g.add_argument("--feather", type=bounded(0, 64), default=1.0, metavar="PX",
                    help="softness of the alpha edge, px (default 1)")
     g.add_argument("--min-run", type=positive_int, default=4, metavar="N",
                    help="drop runs shorter than N frames (default 4)")
     g.add_argument("--mirror", action="store_true",
                    help="add horizontally mirrored sprites (velocity x negated) as extra runs")
+    g.add_argument("--shadows", choices=("remove", "keep"), default="remove",
+                   help="remove (default: cast shadows on the background, darker with the "
+                        "same colour, stay out of the matte; colour footage) or keep")
+    g.add_argument("--matte", choices=("threshold", "graphcut"), default="threshold",
+                   help="threshold (default) or graphcut: refine each mask with a min cut "
+                        "(needs PyMaxflow; about 3 ms more per creature and frame)")
 
 
 def extract_options(args) -> dict:
     """The extraction options of ``args`` as a JSON-able dict (for the file's metadata)."""
     names = ("start", "end", "fps", "background", "threshold", "objects", "min_area", "tile",
-             "plane", "depth_cue", "horizon", "fov", "feather", "min_run", "mirror")
+             "plane", "depth_cue", "horizon", "fov", "feather", "min_run", "mirror",
+             "shadows", "matte")
     return {n: getattr(args, n, None) for n in names}
 
 
@@ -84,11 +94,18 @@ def extract_from_args(args, input_path):
         input_path, background=args.background, threshold=args.threshold,
         objects=args.objects, min_area=args.min_area, tile=args.tile, plane=args.plane,
         depth_cue=args.depth_cue, horizon=args.horizon, fov=args.fov, feather=args.feather,
-        mirror=args.mirror, min_run=args.min_run, start=args.start, end=args.end,
+        mirror=args.mirror, min_run=args.min_run, shadows=args.shadows, matte=args.matte,
+        start=args.start, end=args.end,
         fps=args.fps, progress=True, options=options,
         producer=f"vsprite extract {input_path}")
     mirrored = int(sprites.meta.get("mirrored_sprites", 0))
+    if str(sprites.meta.get("plane_evidence", "")).startswith("--plane auto"):
+        print(f"vsprite: {sprites.meta['plane_evidence']}", file=sys.stderr)
     print(f"vsprite: {sprites.stats.summary(mirrored)}", file=sys.stderr)
+    from precompute.extract import quality_warnings
+
+    for line in quality_warnings(sprites):
+        print(f"vsprite: warning: {line}", file=sys.stderr)
     return sprites
 
 
@@ -107,9 +124,10 @@ def register(subparsers):
 def run(args):
     import sys
 
-    from engine.io import check_output_path
+    from engine.io import check_inputs_and_outputs, check_output_path
     from precompute.extract import save_sprites
 
+    check_inputs_and_outputs({"VIDEO": args.input}, {"-o": args.output})
     check_output_path(args.output)  # before minutes of work, not after
     sprites = extract_from_args(args, args.input)
     save_sprites(args.output, sprites.meta, sprites.arrays())

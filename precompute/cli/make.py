@@ -38,8 +38,9 @@ def run(args):
     from pathlib import Path
 
     from engine.errors import VspriteError
-    from engine.io import check_output_path
-    from precompute.cli.build import build_from_args, options_from_args, summary_line
+    from engine.io import check_inputs_and_outputs, check_output_path
+    from precompute.cli.build import (build_from_args, check_derived, options_from_args,
+                                      summary_line)
 
     try:
         from precompute.cli.extract import extract_from_args
@@ -49,6 +50,7 @@ def run(args):
     video = Path(args.video)
     output = Path(args.output) if args.output else video.with_suffix(".vsb")
     options_from_args(args)  # bad build options fail before the extraction
+    check_inputs_and_outputs({"VIDEO": video}, {"-o": output, "--keep-sprites": args.keep_sprites})
     check_output_path(output)
     if args.keep_sprites:
         check_output_path(args.keep_sprites)
@@ -58,6 +60,7 @@ def run(args):
 
         save_sprites(args.keep_sprites, sprites.meta, sprites.arrays())
     built = build_from_args(args, sprites, source=str(video), command="make")
+    check_derived(built.meta, video)
     built.save(output)
     print(summary_line(built, output), file=sys.stderr)
     return 0

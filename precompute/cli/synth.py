@@ -30,7 +30,14 @@ def run(args):
     import sys
 
     from assets.synth import SCENES
+    from assets.synth._truth import truth_path_for
+    from engine.io import check_inputs_and_outputs, check_output_path
+    from engine.io._video_writer import output_kind
 
+    folder = output_kind(args.output) == "png"
+    check_inputs_and_outputs({}, {"-o": args.output, "ground truth": truth_path_for(args.output)},
+                             folders=("-o",) if folder else ())
+    check_output_path(args.output, directory=folder)  # a folder of the user's is refused
     video, truth = SCENES[args.scene].run(args)
     print(f"wrote {video} and {truth}", file=sys.stderr)
     return 0

@@ -38,6 +38,7 @@ def _defaults():
 
 
 def register(subparsers):
+    from engine.cli._types import bounded, discount, fraction, seconds, seed
     from precompute.footage import add_footage_options
 
     opts = _defaults()
@@ -51,32 +52,35 @@ def register(subparsers):
                    default="random", help="playback mode (default random)")
     p.add_argument("--save-graph", action="store_true",
                    help="write the analysed texture (frames and graph) as a .vtx file")
-    p.add_argument("--seconds", type=float, default=None, metavar="S",
+    p.add_argument("--seconds", type=seconds, default=None, metavar="S",
                    help="length of the rendered output (default 10 s; loop mode: one "
                         "cycle, or whole cycles covering S seconds)")
-    p.add_argument("--seed", type=int, default=opts.seed,
+    p.add_argument("--seed", type=seed, default=opts.seed,
                    help=f"random seed of the playback (default {opts.seed})")
     add_footage_options(p)
 
     g = p.add_argument_group("analysis")
-    g.add_argument("--window", type=int, default=opts.window, metavar="M",
+    g.add_argument("--window", type=bounded(1, 16, integer=True), default=opts.window, metavar="M",
                    help=f"dynamics window half-width: 1 = C[i->j] = D[i,j-1]/2 + D[i+1,j]/2, "
                         f"larger = binomial weights over 2M frames, better dynamics, fewer "
                         f"jumps (default {opts.window})")
-    g.add_argument("--top-k", type=int, default=opts.top_k, metavar="K",
+    g.add_argument("--top-k", type=bounded(1, 1000, integer=True), default=opts.top_k, metavar="K",
                    help=f"candidate successors per frame (default {opts.top_k})")
-    g.add_argument("--power", "-p", type=float, default=opts.power, metavar="P",
+    g.add_argument("--power", "-p", type=bounded(1, 8), default=opts.power, metavar="P",
                    help=f"edge cost is C**P; larger P penalises one bad jump more than "
                         f"several mediocre ones (default {opts.power})")
-    g.add_argument("--alpha", type=float, default=opts.alpha, metavar="A",
+    g.add_argument("--alpha", type=discount, default=opts.alpha, metavar="A",
                    help=f"discount of the future cost, in (0, 1) (default {opts.alpha})")
-    g.add_argument("--sigma", type=float, default=opts.sigma, metavar="S",
+    g.add_argument("--sigma", type=bounded(0, 1000, low_open=True),
+                   default=opts.sigma, metavar="S",
                    help=f"temperature of exp(-F/sigma), in mean non-zero candidate costs "
                         f"(default {opts.sigma:g})")
-    g.add_argument("--keep-ratio", type=float, default=opts.keep_ratio, metavar="R",
+    g.add_argument("--keep-ratio", type=bounded(0, 1, low_open=True),
+                   default=opts.keep_ratio, metavar="R",
                    help=f"pruning threshold: keep a jump if its probability is at least R "
                         f"times the original successor's (default {opts.keep_ratio})")
-    g.add_argument("--local-window", type=int, default=opts.local_window, metavar="L",
+    g.add_argument("--local-window", type=bounded(0, 1000, integer=True),
+                   default=opts.local_window, metavar="L",
                    help=f"keep only jumps that are the best within +-L frames (default "
                         f"{opts.local_window})")
     g.add_argument("--no-future-cost", action="store_true",
@@ -85,32 +89,37 @@ def register(subparsers):
                    help="do not restrict playback to the largest strongly connected component")
 
     g = p.add_argument_group("loops (--mode loop)")
-    g.add_argument("--max-length", type=int, default=opts.max_length, metavar="L",
+    g.add_argument("--max-length", type=bounded(2, 5000, integer=True),
+                   default=opts.max_length, metavar="L",
                    help=f"longest loop, frames (default {opts.max_length})")
-    g.add_argument("--loop-candidates", type=int, default=opts.loop_candidates, metavar="N",
+    g.add_argument("--loop-candidates", type=bounded(1, 10_000, integer=True),
+                   default=opts.loop_candidates, metavar="N",
                    help=f"primitive loops (backward jumps) searched, cheapest first "
                         f"(default {opts.loop_candidates})")
 
     g = p.add_argument_group("symmetric playback (--mode symmetric, hybrid)")
-    g.add_argument("--symmetry-filter", type=int, default=opts.symmetry_filter, metavar="N",
+    g.add_argument("--symmetry-filter", type=bounded(1, 64, integer=True),
+                   default=opts.symmetry_filter, metavar="N",
                    help=f"mirrored frame pairs compared around each frame (default "
                         f"{opts.symmetry_filter})")
-    g.add_argument("--symmetry-threshold", type=float, default=opts.symmetry_threshold,
+    g.add_argument("--symmetry-threshold", type=fraction, default=opts.symmetry_threshold,
                    metavar="T", help=f"least symmetry value in [0, 1] of a reversal point "
                                      f"(default {opts.symmetry_threshold})")
-    g.add_argument("--symmetry-window", type=int, default=opts.symmetry_window, metavar="W",
+    g.add_argument("--symmetry-window", type=bounded(0, 1000, integer=True),
+                   default=opts.symmetry_window, metavar="W",
                    help=f"a reversal point is the most symmetric frame within +-W "
                         f"(default {opts.symmetry_window})")
-    g.add_argument("--reversal-increment", type=float, default=opts.reversal_increment,
+    g.add_argument("--reversal-increment", type=fraction, default=opts.reversal_increment,
                    metavar="X", help=f"a visit lowers a point's reversal probability by X if "
                                      f"it reversed, raises it if not (default "
                                      f"{opts.reversal_increment})")
 
     g = p.add_argument_group("output")
-    g.add_argument("--crossfade", type=int, default=opts.crossfade, metavar="K",
+    g.add_argument("--crossfade", type=bounded(0, 100, integer=True),
+                   default=opts.crossfade, metavar="K",
                    help=f"frames blended after a weak jump; 0 = hard cuts (default "
                         f"{opts.crossfade})")
-    g.add_argument("--fade-above", type=float, default=opts.fade_above, metavar="X",
+    g.add_argument("--fade-above", type=bounded(0, 1000), default=opts.fade_above, metavar="X",
                    help=f"a jump is weak (cross-faded) if it costs more than X sigma "
                         f"(default {opts.fade_above:g}: every jump)")
     p.set_defaults(func=run)
@@ -152,24 +161,25 @@ def run(args):
     from pathlib import Path
 
     from engine.errors import VspriteError
-    from engine.io import check_output_path
+    from engine.io import check_inputs_and_outputs, check_output_path
     from engine.io._video_writer import output_kind
     from precompute.footage import footage_from_args
     from precompute.texture import analyse, build_texture, output_sequence, write_video
 
     options = options_from_args(args)
-    if args.seconds is not None and not (args.seconds > 0):
-        raise VspriteError(f"--seconds {args.seconds} must be > 0")
     output = args.output
     save_graph = args.save_graph or Path(output).suffix.lower() == ".vtx"
     if save_graph:
         if Path(output).suffix.lower() != ".vtx":
             raise VspriteError(f"{output}: --save-graph writes a video texture; name the "
                                f"output NAME.vtx")
+        check_inputs_and_outputs({"VIDEO": args.video}, {"-o": output})
         check_output_path(output)
     else:
-        kind = output_kind(output)
-        check_output_path(output, directory=(kind == "png"))
+        folder = output_kind(output) == "png"
+        check_inputs_and_outputs({"VIDEO": args.video}, {"-o": output},
+                                 folders=("-o",) if folder else ())
+        check_output_path(output, directory=folder)
 
     footage = footage_from_args(args, args.video)
     frames = read_clip(footage)

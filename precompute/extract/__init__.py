@@ -20,6 +20,8 @@ _LAZY = {
     "DEPTH_CUES": "._extract",
     "parse_background": "._background",
     "BackgroundSpec": "._background",
+    "SHADOWS": "._extract",
+    "quality_warnings": "._quality",
 }
 
 __all__ = ["SPRITES_SCHEMA", "SpriteSet", "load_sprites", "save_sprites", *sorted(_LAZY)]

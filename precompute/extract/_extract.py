@@ -10,9 +10,18 @@ Two passes over the footage, both streamed:
    keyframes are rare (see ``Footage.sample``), on FFmpeg frame threads; the
    medians and the calibration blobs run on two threads (compiled kernels that
    release the GIL).
+   With the median plate, a second look at the same frames (``_plate``)
+   tells creatures from ghosts (background the plate lacks, where a creature
+   rested) and rebuilds the plate and its noise level from the frames in which
+   each pixel is uncovered (a masked median).
 2. **Extraction** of every frame: decoding runs ahead in a thread (FFmpeg frame
    threads, so it also fills the time this thread waits), this thread does the
-   coarse threshold, crops, morphology, blobs, tracking, runs, tiles.
+   coarse threshold, crops, morphology, blobs, tracking, runs, tiles. With a
+   static plate the threshold is at least NOISE_FACTOR x this frame's codec
+   noise (``frame_noise``), cast shadows are left out (``_kernels._is_shadow``,
+   Horprasert et al. 1999), and a foreground pixel needs a strong one within
+   STRONG_REACH px (hysteresis that cuts off codec blocks next to a creature).
+   Runs are split at fragments and merges (``_runs.outliers``).
 
 Where the time goes at 1280x720 (2 cores): H.264 decoding is about two thirds
 of the CPU time (the per-frame pass decodes every frame, the calibration about
@@ -58,6 +67,31 @@ from ._sprites_file import SpriteSet
 
 PLANES = ("image", "ground")
 DEPTH_CUES = ("area", "row", "fused")
+SHADOWS = ("remove", "keep")
+#: Cast shadows (see ``_kernels._is_shadow``): the brightness distortion range
+#: of a shadow, and the chromaticity distortion it may have, as a multiple of
+#: the pixel's noise level and as a share of the shaded colour.
+SHADOW_BRIGHTNESS = (0.40, 0.97)
+SHADOW_CD_NOISE = 3.0
+SHADOW_CD_RELATIVE = 0.10
+#: Up to this relative chromaticity distortion, a pixel that keeps the
+#: background's texture (5x5 luma correlation >= SHADOW_TEXTURE_NCC where the
+#: plate's luma varies by >= SHADOW_TEXTURE_STD levels) is shadow too.
+SHADOW_CD_LOOSE = 0.30
+SHADOW_TEXTURE_NCC = 0.5
+SHADOW_TEXTURE_STD = 2.0
+#: ... and so is one within this many px of a pixel that passes the tight test.
+SHADOW_REACH = 4
+#: Footage whose plate has less colour than this (99th percentile of max - min
+#: channel) is grey: a darker grey pixel always lies on the plate's colour line,
+#: so the colour test cannot tell a shadow from a dark creature; it is off.
+GREY_CHROMA = 4.0
+#: Hysteresis of the static-plate mask: foreground pixels must lie within
+#: STRONG_REACH px of a pixel STRONG_FACTOR x farther than the threshold.
+STRONG_FACTOR = 2.0
+STRONG_REACH = 3
+#: The per-frame codec noise level reads every _NOISE_STRIDE-th tested pixel.
+_NOISE_STRIDE = 4
 #: Automatic threshold: this many times the median frame-to-background distance
 #: (the noise level), and never below THRESHOLD_FLOOR.
 NOISE_FACTOR = 4.0
@@ -86,6 +120,12 @@ class ExtractStats:
     dropped_runs: int = 0
     merged_blobs: int = 0
     border_blobs: int = 0
+    dropped_sprites: int = 0      # in runs shorter than --min-run
+    dropped_fragments: int = 0    # far smaller than their run's usual sprite
+    dropped_merged: int = 0       # far larger (creatures merged, or creature and clutter)
+    ghost_blobs: int = 0          # calibration blobs that were background missing from the plate
+    plate_repaired_px: int = 0
+    plate_unresolved_px: int = 0
     calibration_seconds: float = 0.0  # timings stay out of the file (determinism)
     extraction_seconds: float = 0.0
 
@@ -98,9 +138,13 @@ class ExtractStats:
         def n(count, word):
             return f"{count} {word}{'' if count == 1 else 's'}"
 
-        return (f"kept {n(self.sprites, 'sprite')}{extra} in {n(self.runs, 'run')} of "
+        text = (f"kept {n(self.sprites, 'sprite')}{extra} in {n(self.runs, 'run')} of "
                 f"{n(self.tracks, 'track')}; {self.frames_without_sprites} of "
                 f"{n(self.frames_read, 'frame')} had no usable sprite")
+        if self.dropped_fragments or self.dropped_merged:
+            text += (f"; dropped {self.dropped_fragments} fragment(s) and "
+                     f"{self.dropped_merged} merged sprite(s)")
+        return text
 
 
 def _progress(iterable, total, desc, enabled):
@@ -112,9 +156,10 @@ def _progress(iterable, total, desc, enabled):
 
 def extract_sprites(source, *, background="median", threshold: float | None = None,
                     objects: int = 1, min_area: float | None = None, tile: int = 64,
-                    plane: str = "image", depth_cue: str | None = None,
+                    plane: str = "auto", depth_cue: str | None = None,
                     horizon: float | None = None, fov: float = 60.0, feather: float = 1.0,
                     mirror: bool = False, min_run: int = 4, samples: int = 31,
+                    shadows: str = "remove", matte: str = "threshold",
                     start: int | None = None, end: int | None = None, fps: float | None = None,
                     progress: bool = False, return_mattes: bool = False,
                     producer: str | None = None, options: dict | None = None) -> SpriteSet:
@@ -140,8 +185,12 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         Smallest component kept, px (default 0.05 % of the frame, at least 30).
     tile : int
         Tile size, px.
-    plane : {"image", "ground"}
-        Motion plane: a side view, or a floor seen obliquely.
+    plane : {"auto", "image", "ground"}
+        Motion plane: a side view, or a floor seen obliquely. ``"auto"``
+        (default) decides from the calibration sprites (:mod:`._plane`): a floor
+        when their size grows with the row of their lowest point, or when the
+        lowest points lie on one line (a floor seen from the side); the choice
+        and its evidence are in the metadata (``plane_evidence``).
     depth_cue : {"area", "row", "fused"}, optional
         Default ``"area"`` for ``plane="image"``, ``"row"`` for ``"ground"``.
     horizon : float, optional
@@ -156,6 +205,15 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         Runs shorter than this are dropped.
     samples : int
         Frames in the calibration subsample.
+    shadows : {"remove", "keep"}
+        ``"remove"`` (default): pixels that look like a cast shadow on the
+        background (darker, same chromaticity; Horprasert et al. 1999) are left
+        out of the matte, on colour footage with a static plate. ``"keep"``:
+        every pixel far enough from the background is foreground.
+    matte : {"threshold", "graphcut"}
+        ``"graphcut"`` refines each blob's threshold mask with a min cut (colour
+        models from the threshold matte, contrast-sensitive smoothness; needs
+        PyMaxflow), static plates only; see :mod:`._graphcut`.
     start, end, fps
         Footage options (ignored when ``source`` is already opened).
     progress : bool
@@ -179,14 +237,15 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
 
     from scipy import ndimage
 
-    from ._kernels import (foreground_coarse, foreground_running, foreground_window,
-                           lighting_gain, median_distance)
+    from ._kernels import (foreground_coarse_shadow, foreground_running,
+                           foreground_window_strict, frame_noise, lighting_gain,
+                           median_distance)
+    from ._plate import PlateRepair, is_ghost, rebuild_plate
     from ._track import Tracker
 
-    if plane not in PLANES:
-        raise VspriteError(f"--plane {plane}: use one of {', '.join(PLANES)}")
-    depth_cue = depth_cue or ("row" if plane == "ground" else "area")
-    if depth_cue not in DEPTH_CUES:
+    if plane not in PLANES + ("auto",):
+        raise VspriteError(f"--plane {plane}: use one of auto, {', '.join(PLANES)}")
+    if depth_cue is not None and depth_cue not in DEPTH_CUES:
         raise VspriteError(f"--depth-cue {depth_cue}: use one of {', '.join(DEPTH_CUES)}")
     if objects < 1:
         raise VspriteError(f"--objects {objects}: must be at least 1")
@@ -196,6 +255,14 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         raise VspriteError(f"--threshold {threshold}: must be positive")
     if not 1.0 < fov < 179.0:
         raise VspriteError(f"--fov {fov}: must be between 1 and 179 degrees")
+    if shadows not in SHADOWS:
+        raise VspriteError(f"--shadows {shadows}: use one of {', '.join(SHADOWS)}")
+    from ._graphcut import MATTES, refine_blob, require_maxflow
+
+    if matte not in MATTES:
+        raise VspriteError(f"--matte {matte}: use one of {', '.join(MATTES)}")
+    if matte == "graphcut":
+        require_maxflow()
     spec = parse_background(background)
     footage = source if isinstance(source, Footage) else open_footage(source, start, end, fps)
     W, H = footage.size
@@ -231,20 +298,33 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         list(pool.map(lambda k: median_distance(stack, plate, gains, 2, bands[k],
                                                 bands[k + 1], half_map),
                       range(len(bands) - 1)))
-    noise_map = np.repeat(np.repeat(half_map, 2, axis=0), 2, axis=1)[:H, :W]
+    noise_map = np.repeat(np.repeat(half_map, 2, axis=0), 2, axis=1)[:H, :W].copy()
     del half_map
-    noise = float(np.median(noise_map))
-    if threshold is not None:
-        tau_map = np.full((H, W), np.float32(threshold))
-    else:
-        # Per pixel: NOISE_FACTOR x the local noise (grass in the wind, a
-        # flickering screen), never below the same factor of the global level.
-        local = ndimage.maximum_filter(ndimage.uniform_filter(noise_map, 5), 5)
-        tau_map = NOISE_FACTOR * np.maximum(local, noise)
-        np.maximum(tau_map, np.float32(THRESHOLD_FLOOR), out=tau_map)
-    tau = float(np.median(tau_map))
-    tau2 = np.ascontiguousarray(tau_map * tau_map, dtype=np.float32)
-    del noise_map
+    static = spec.kind != "running"
+    grey = float(np.percentile(np.ptp(plate[::4, ::4], axis=-1), 99)) < GREY_CHROMA
+    remove_shadows = shadows == "remove" and static and not grey
+    shadow_params = np.array([*SHADOW_BRIGHTNESS, SHADOW_CD_RELATIVE, SHADOW_CD_LOOSE,
+                              SHADOW_TEXTURE_NCC, SHADOW_TEXTURE_STD, SHADOW_REACH]
+                             if remove_shadows else [0.0] * 7, np.float32)
+    high2 = np.float32(STRONG_FACTOR ** 2)
+    off = _COARSE // 2
+
+    def thresholds(noise_map):
+        """Global noise level, threshold map, and the kernels' squared maps."""
+        noise = float(np.median(noise_map))
+        if threshold is not None:
+            tau_map = np.full((H, W), np.float32(threshold))
+        else:
+            # Per pixel: NOISE_FACTOR x the local noise (grass in the wind, a
+            # flickering screen), never below the same factor of the global level.
+            local = ndimage.maximum_filter(ndimage.uniform_filter(noise_map, 5), 5)
+            tau_map = NOISE_FACTOR * np.maximum(local, noise)
+            np.maximum(tau_map, np.float32(THRESHOLD_FLOOR), out=tau_map)
+        tau2 = np.ascontiguousarray(tau_map * tau_map, dtype=np.float32)
+        # A shadow's chromaticity may differ from the plate's by the noise alone.
+        cd = SHADOW_CD_NOISE * np.maximum(noise_map, np.float32(0.5 * noise))
+        cd2 = np.ascontiguousarray(cd * cd, dtype=np.float32)
+        return noise, float(np.median(tau_map)), tau2, cd2
 
     mask = np.zeros((H, W), np.uint8)
     counts = np.zeros(((H + BLOCK - 1) // BLOCK, (W + BLOCK - 1) // BLOCK), np.int32)
@@ -255,30 +335,84 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     def window_full(x0, y0, x1, y1):
         return mask[y0:y1, x0:x1] != 0
 
-    # The coarse test reads the plate and threshold at the tested pixels only.
-    off = _COARSE // 2
-    plate_coarse = np.ascontiguousarray(plate[off::_COARSE, off::_COARSE])
-    tau2_coarse = np.ascontiguousarray(tau2[off::_COARSE, off::_COARSE])
+    state = {}
 
-    def blobs_static(rgb, g, cell_counts):
+    def set_plate(noise_map):
+        """Thresholds for the current plate; the coarse test reads the plate and
+        threshold at the tested pixels only."""
+        noise, tau, tau2, cd2 = thresholds(noise_map)
+        state.update(noise=noise, tau=tau, tau2=tau2, cd2=cd2,
+                     plate_coarse=np.ascontiguousarray(plate[off::_COARSE, off::_COARSE]),
+                     tau2_coarse=np.ascontiguousarray(tau2[off::_COARSE, off::_COARSE]),
+                     cd2_coarse=np.ascontiguousarray(cd2[off::_COARSE, off::_COARSE]))
+
+    def blobs_static(rgb, g, cell_counts, max_blobs=objects):
         g32 = np.float32(g)
+        st = state
+        tau2, cd2 = st["tau2"], st["cd2"]
+        # This frame's codec noise floor (the automatic threshold only).
+        floor = 0.0
+        if threshold is None:
+            floor = NOISE_FACTOR * frame_noise(rgb, st["plate_coarse"], g32, _COARSE,
+                                               _NOISE_STRIDE)
+        floor2 = np.float32(floor * floor)
 
         def window(x0, y0, x1, y1):
             out = np.empty((y1 - y0, x1 - x0), np.bool_)
-            foreground_window(rgb, plate, g32, tau2, x0, y0, x1, y1, out)
+            foreground_window_strict(rgb, plate, g32, tau2, floor2, cd2, shadow_params, high2,
+                                     STRONG_REACH, x0, y0, x1, y1, out)
             return out
 
-        foreground_coarse(rgb, plate_coarse, g32, tau2_coarse, BLOCK, _COARSE, cell_counts)
-        return find_blobs(rgb, cell_counts, window, min_area, feather, plate, g, tau,
-                          max_blobs=objects, **coarse)
+        foreground_coarse_shadow(rgb, st["plate_coarse"], g32, st["tau2_coarse"], floor2,
+                                 st["cd2_coarse"], shadow_params, BLOCK, _COARSE, cell_counts)
+        found = find_blobs(rgb, cell_counts, window, min_area, feather, plate, g,
+                           max(st["tau"], floor), max_blobs=max_blobs, shadow=shadow_params,
+                           cd2=cd2, **coarse)
+        if matte == "graphcut":
+            found = [refine_blob(b, rgb, plate, g, max(st["tau"], floor), feather,
+                                 shadow_params, cd2, window) for b in found]
+        return found
 
-    # The calibration frames two at a time: the kernels release the GIL.
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        found = list(pool.map(lambda k: blobs_static(stack[k], float(gains[k]),
-                                                     np.zeros_like(counts)), range(n)))
+    def calibration_blobs(max_blobs):
+        # The calibration frames two at a time: the kernels release the GIL.
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            return list(pool.map(lambda k: blobs_static(stack[k], float(gains[k]),
+                                                        np.zeros_like(counts), max_blobs),
+                                 range(n)))
+
+    set_plate(noise_map)
+    repair = PlateRepair()
+    if spec.kind == "median":
+        # Second pass (see _plate): ghosts found, the plate rebuilt from the
+        # frames where each pixel is uncovered, then the blobs found again.
+        found = calibration_blobs(objects + 2)
+        for k, blobs in enumerate(found):
+            for b in blobs:
+                b.ghost = is_ghost(stack[k], plate, float(gains[k]), b)
+        repair = rebuild_plate(stack, plate, gains, found, noise_map)
+        plate_luma = np.ascontiguousarray(sparse_luma(plate, _GAIN_STEP))
+        set_plate(noise_map)
+        if repair.ghost_blobs:
+            found = calibration_blobs(objects)
+        else:
+            found = [[b for b in blobs if not b.ghost][:objects] for blobs in found]
+    else:
+        found = calibration_blobs(objects)
+    noise, tau, tau2 = state["noise"], state["tau"], state["tau2"]
     cal = [(b.area, b.bottom, b.radius) for blobs in found for b in blobs if not b.border]
-    del found, stack
+    del found, stack, noise_map
     cal = np.array(cal, np.float64).reshape(-1, 3)
+    plane_evidence = f"--plane {plane}"
+    if plane == "auto":
+        from ._plane import choose_plane
+
+        choice = choose_plane(cal[:, 0], cal[:, 1], H)
+        plane, plane_evidence = choice.plane, choice.message()
+        if choice.level_horizon and horizon is None:
+            # A floor seen from the side: a level camera, horizon at the centre
+            # row (kept above the creatures' feet).
+            horizon = min((H - 1) / 2.0, float(np.median(cal[:, 1])) - 2.0)
+    depth_cue = depth_cue or ("row" if plane == "ground" else "area")
     geometry = Geometry(W, H, plane=plane, focal=(W / 2.0) / math.tan(math.radians(fov) / 2))
     model = DepthModel(cue=depth_cue,
                        area_ref=float(np.median(cal[:, 0])) if len(cal) else 1.0)
@@ -330,17 +464,31 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     stats.dropped_runs = finisher.dropped_runs
     stats.merged_blobs = tracker.merged_blobs
     stats.border_blobs = tracker.border_blobs
+    stats.dropped_sprites = finisher.dropped_sprites
+    stats.dropped_fragments = finisher.dropped_fragments
+    stats.dropped_merged = finisher.dropped_merged
+    stats.ghost_blobs = repair.ghost_blobs
+    stats.plate_repaired_px = repair.repaired_px
+    stats.plate_unresolved_px = repair.unresolved_px
     if not finisher.records:
         raise VspriteError(_nothing_found(path, stats, tau, noise, threshold, tracker))
     arrays, meta_extra, mattes = _assemble(finisher, geometry, tile, mirror, stats)
     meta = dict(
         fps=footage.fps, tile=int(tile), frame_size=[W, H], frames_read=stats.frames_read,
         frames_with_sprites=stats.frames_with_sprites, plane=plane, depth_cue=depth_cue,
+        plane_evidence=plane_evidence,
         threshold=round(tau, 4), noise_level=round(noise, 4), background=spec.label,
         source=os.fspath(path), start=footage.start, end=footage.end,
         producer=producer or _producer(), options=options or {}, runs=stats.runs,
         tracks=stats.tracks, dropped_runs=stats.dropped_runs, merged_blobs=stats.merged_blobs,
-        border_blobs=stats.border_blobs, min_area=float(min_area), feather=float(feather),
+        border_blobs=stats.border_blobs, dropped_sprites=stats.dropped_sprites,
+        dropped_fragments=stats.dropped_fragments, dropped_merged=stats.dropped_merged,
+        ghost_blobs=stats.ghost_blobs, plate_repaired_px=stats.plate_repaired_px,
+        plate_unresolved_px=stats.plate_unresolved_px,
+        shadows="remove" if remove_shadows else ("keep" if shadows == "keep" or not static
+                                                 else "keep (grey footage)"),
+        matte=matte if static else "threshold",
+        min_area=float(min_area), feather=float(feather),
         mirror=bool(mirror), image_centre=[geometry.cx, geometry.cy],
         reference_depth="median depth of the kept sprites",
     )

@@ -3,7 +3,7 @@
 The full-frame work per frame is one pass over every other pixel of every other
 row: the squared colour distance to the background, the threshold, and a count
 of foreground samples per ``block x block`` cell. Only the cells that fill up
-get a full-resolution mask (:func:`foreground_window`), and only those crops see
+get a full-resolution mask (:func:`foreground_window_strict`), and only those crops see
 morphology (:mod:`._matte_kernels`), so the cost follows the creatures, not the
 frame size. The running median background visits every pixel anyway (it
 updates the plate), so it makes the full mask in the same pass.
@@ -18,60 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True, nogil=True)
-def foreground_coarse(frame, background, gain, tau2, block, step, counts):
-    """Count foreground samples per cell, testing every ``step``-th pixel and row.
-
-    A sample is foreground when ``|frame - gain * background|^2 > tau2``.
-
-    Parameters
-    ----------
-    frame : (H, W, 3) uint8
-    background : (ceil(H/step), ceil(W/step), 3) float32
-        The background at the tested pixels only (``plate[off::step, off::step]``
-        with ``off = step // 2``, contiguous): a quarter of the memory traffic
-        of the full plate for ``step = 2``.
-    gain : float
-        Global lighting gain of this frame relative to the background.
-    tau2 : (ceil(H/step), ceil(W/step)) float32
-        Squared colour-distance threshold at the tested pixels.
-    block : int
-        Cell size of ``counts`` (full-resolution pixels).
-    step : int
-        Test pixels ``step // 2 + k * step`` in both directions.
-    counts : (ceil(H/block), ceil(W/block)) int32, out
-        Foreground samples per cell.
-    """
-    gh, gw = tau2.shape
-    H, W = frame.shape[0], frame.shape[1]
-    counts[:] = 0
-    off = step // 2
-    for i in range(gh):
-        y = off + i * step
-        if y >= H:
-            break
-        by = y // block
-        for j in range(gw):
-            x = off + j * step
-            if x >= W:
-                break
-            d0 = np.float32(frame[y, x, 0]) - gain * background[i, j, 0]
-            d1 = np.float32(frame[y, x, 1]) - gain * background[i, j, 1]
-            d2 = np.float32(frame[y, x, 2]) - gain * background[i, j, 2]
-            if d0 * d0 + d1 * d1 + d2 * d2 > tau2[i, j]:
-                counts[by, x // block] += 1
-
-
-@njit(cache=True, nogil=True)
-def foreground_window(frame, background, gain, tau2, x0, y0, x1, y1, out):
-    """Full-resolution foreground mask of the window ``[y0:y1, x0:x1]`` into ``out``."""
-    for y in range(y0, y1):
-        for x in range(x0, x1):
-            d0 = np.float32(frame[y, x, 0]) - gain * background[y, x, 0]
-            d1 = np.float32(frame[y, x, 1]) - gain * background[y, x, 1]
-            d2 = np.float32(frame[y, x, 2]) - gain * background[y, x, 2]
-            out[y - y0, x - x0] = d0 * d0 + d1 * d1 + d2 * d2 > tau2[y, x]
+from ._morphology import square as _square
 
 
 @njit(cache=True, nogil=True)
@@ -115,7 +62,7 @@ def lighting_gain(frame, plate_luma, step, lo, hi):
 @njit(cache=True, nogil=True)
 def foreground_running(frame, background, tau2, step, block, mask, counts):
     """Threshold every pixel into ``mask`` and count per cell (as
-    :func:`foreground_coarse` with ``step = 1``, no gain), then move the
+    :func:`foreground_coarse_shadow` with ``step = 1``, no gain), then move the
     background towards the frame.
 
     The background is an approximate running median (a sigma-delta estimator):
@@ -408,3 +355,268 @@ def render_tile_batch(crops, origins, centroids, scales, tile: int) -> np.ndarra
     # Premultiplied: colour never exceeds alpha (rounding could break it by 1).
     np.minimum(out[..., :3], out[..., 3:4], out=out[..., :3])
     return out
+
+
+# --- cast shadows and hysteresis ---------------------------------------------------
+# A cast shadow darkens the background without changing its colour. Horprasert,
+# Harwood & Davis, "A statistical approach for real-time robust background
+# subtraction and shadow detection" (ICCV FRAME-RATE workshop, 1999) split the
+# difference from the background colour b into a brightness distortion
+# a = (f . b) / (b . b) (how far along b's colour line) and a chromaticity
+# distortion CD = |f - a b| (how far off it). A pixel with a in [lo, hi] and a
+# small CD is shadow, not foreground. Here CD is normalised by the pixel's own
+# noise level (the median distance to the plate over the calibration frames)
+# and, for the codec's chroma error that grows with brightness, by a share of
+# the shaded colour's length.
+#
+# A lossy codec shifts a shadow's chroma by more than a dark, plain creature
+# (blue jeans on a grey floor) differs from the floor, so one chromaticity
+# tolerance cannot serve both. Pixels between a tight and a loose tolerance
+# are shadow only if they also keep the background's texture: the normalised
+# cross-correlation of frame and plate luma over 5x5 is high and the plate has
+# texture there (a gradient/texture test, as SPEC section 13 describes for
+# grey footage; shadows keep the background's edges).
+#
+# ``shadow`` holds (lo, hi, tight, loose, ncc, min_std); hi <= 0 turns it off.
+
+@njit(cache=True, nogil=True, inline="always")
+def _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi, cd_noise2, cd_rel2):
+    bb = b0 * b0 + b1 * b1 + b2 * b2
+    if bb < 1.0:
+        return False
+    a = (f0 * b0 + f1 * b1 + f2 * b2) / bb
+    if a < lo or a > hi:
+        return False
+    c0 = f0 - a * b0
+    c1 = f1 - a * b1
+    c2 = f2 - a * b2
+    cd2 = c0 * c0 + c1 * c1 + c2 * c2
+    return cd2 <= max(cd_noise2, cd_rel2 * a * a * bb)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _luma_at(img, y, x, scale):
+    return scale * (np.float32(0.299) * img[y, x, 0] + np.float32(0.587) * img[y, x, 1]
+                    + np.float32(0.114) * img[y, x, 2])
+
+
+@njit(cache=True, nogil=True)
+def _keeps_texture(frame, plate, gain, y, x, ncc_min, min_std):
+    """Whether the 5x5 luma around ``(y, x)`` of the frame correlates with the plate's."""
+    H, W = frame.shape[0], frame.shape[1]
+    n = 0
+    sf = 0.0
+    sp = 0.0
+    sff = 0.0
+    spp = 0.0
+    sfp = 0.0
+    for yy in range(max(0, y - 2), min(H, y + 3)):
+        for xx in range(max(0, x - 2), min(W, x + 3)):
+            f = np.float64(_luma_at(frame, yy, xx, np.float32(1.0)))
+            q = np.float64(_luma_at(plate, yy, xx, gain))
+            n += 1
+            sf += f
+            sp += q
+            sff += f * f
+            spp += q * q
+            sfp += f * q
+    if n < 9:
+        return False
+    vf = sff / n - (sf / n) ** 2
+    vp = spp / n - (sp / n) ** 2
+    if vp < min_std * min_std or vf <= 1e-6:
+        return False
+    return (sfp / n - (sf / n) * (sp / n)) / np.sqrt(vf * vp) >= ncc_min
+
+
+@njit(cache=True, nogil=True)
+def shadow_at(frame, plate, gain, y, x, cd2, shadow):
+    """The full cast-shadow test at pixel ``(y, x)`` (see the note above)."""
+    f0 = np.float32(frame[y, x, 0])
+    f1 = np.float32(frame[y, x, 1])
+    f2 = np.float32(frame[y, x, 2])
+    b0 = gain * plate[y, x, 0]
+    b1 = gain * plate[y, x, 1]
+    b2 = gain * plate[y, x, 2]
+    lo, hi = shadow[0], shadow[1]
+    if _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi, cd2[y, x], shadow[2] * shadow[2]):
+        return True
+    if not _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi, cd2[y, x], shadow[3] * shadow[3]):
+        return False
+    return _keeps_texture(frame, plate, gain, y, x, shadow[4], shadow[5])
+
+
+@njit(cache=True, nogil=True)
+def foreground_coarse_shadow(frame, background, gain, tau2, floor2, cd2, shadow, block, step,
+                             counts):
+    """Count foreground samples per cell, testing every ``step``-th pixel and row,
+    and leaving out cast-shadow samples.
+
+    The squared threshold is ``max(tau2, floor2)``: ``floor2`` is this frame's
+    codec noise floor (see :func:`frame_noise`). ``cd2`` (as ``tau2``, at the
+    tested pixels) is the squared chromaticity distortion a shadow may have
+    from noise alone; ``shadow`` is ``(lo, hi, rel)``: the brightness
+    distortion range and the relative chromaticity tolerance (see the note
+    above); ``hi <= 0`` turns the shadow test off. A sample is foreground when
+    ``|frame - gain * background|^2`` exceeds the threshold and it is no shadow.
+
+    Parameters
+    ----------
+    frame : (H, W, 3) uint8
+    background : (ceil(H/step), ceil(W/step), 3) float32
+        The background at the tested pixels only (``plate[off::step, off::step]``
+        with ``off = step // 2``, contiguous): a quarter of the memory traffic
+        of the full plate for ``step = 2``.
+    gain : float
+        Global lighting gain of this frame relative to the background.
+    tau2 : (ceil(H/step), ceil(W/step)) float32
+        Squared colour-distance threshold at the tested pixels.
+    block : int
+        Cell size of ``counts`` (full-resolution pixels).
+    step : int
+        Test pixels ``step // 2 + k * step`` in both directions.
+    counts : (ceil(H/block), ceil(W/block)) int32, out
+        Foreground samples per cell.
+    """
+    gh, gw = tau2.shape
+    H, W = frame.shape[0], frame.shape[1]
+    counts[:] = 0
+    off = step // 2
+    lo, hi, rel2 = shadow[0], shadow[1], shadow[2] * shadow[2]
+    test_shadow = hi > 0
+    for i in range(gh):
+        y = off + i * step
+        if y >= H:
+            break
+        by = y // block
+        for j in range(gw):
+            x = off + j * step
+            if x >= W:
+                break
+            f0 = np.float32(frame[y, x, 0])
+            f1 = np.float32(frame[y, x, 1])
+            f2 = np.float32(frame[y, x, 2])
+            b0 = gain * background[i, j, 0]
+            b1 = gain * background[i, j, 1]
+            b2 = gain * background[i, j, 2]
+            d0, d1, d2 = f0 - b0, f1 - b1, f2 - b2
+            if d0 * d0 + d1 * d1 + d2 * d2 > max(tau2[i, j], floor2):
+                if not (test_shadow and _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi,
+                                                   cd2[i, j], rel2)):
+                    counts[by, x // block] += 1
+
+
+@njit(cache=True, nogil=True)
+def foreground_window_strict(frame, background, gain, tau2, floor2, cd2, shadow, high2,
+                             radius, x0, y0, x1, y1, out):
+    """Full-resolution mask of ``[y0:y1, x0:x1]`` with shadows left out and hysteresis.
+
+    A pixel is foreground when its distance exceeds the threshold, it is not a
+    cast shadow (``shadow[1] <= 0`` turns the test off), and it lies within
+    ``radius`` px (a square) of a *strong* pixel, one whose squared distance
+    exceeds ``high2`` times the threshold's. Codec blocks are weak differences
+    spread over 8x8 blocks; next to a creature they pass the threshold and are
+    connected to it, so connectivity alone keeps them. Requiring strong support
+    nearby (hysteresis with a bounded reach) cuts them off at ``radius`` px from
+    the creature's strong edge, while the creature's own soft edge, a pixel or
+    two wide, stays.
+    """
+    h, w = y1 - y0, x1 - x0
+    strong = np.zeros((h, w), np.uint8)
+    lo, hi = shadow[0], shadow[1]
+    tight2, loose2 = shadow[2] * shadow[2], shadow[3] * shadow[3]
+    test_shadow = hi > 0
+    reach = int(shadow[6]) if test_shadow else 0
+    sure = np.zeros((h, w), np.uint8)     # shadow by the tight test
+    maybe = np.zeros((h, w), np.uint8)    # foreground that passes only the loose test
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            f0 = np.float32(frame[y, x, 0])
+            f1 = np.float32(frame[y, x, 1])
+            f2 = np.float32(frame[y, x, 2])
+            b0 = gain * background[y, x, 0]
+            b1 = gain * background[y, x, 1]
+            b2 = gain * background[y, x, 2]
+            d0, d1, d2 = f0 - b0, f1 - b1, f2 - b2
+            dd = d0 * d0 + d1 * d1 + d2 * d2
+            t2 = max(tau2[y, x], floor2)
+            fg = dd > t2
+            if fg and test_shadow:
+                if _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi, cd2[y, x], tight2):
+                    fg = False
+                    sure[y - y0, x - x0] = 1
+                elif _is_shadow(f0, f1, f2, b0, b1, b2, lo, hi, cd2[y, x], loose2):
+                    if _keeps_texture(frame, background, gain, y, x, shadow[4], shadow[5]):
+                        fg = False
+                    else:
+                        maybe[y - y0, x - x0] = 1
+            out[y - y0, x - x0] = fg
+            if fg and dd > high2 * t2:
+                strong[y - y0, x - x0] = 1
+    if reach > 0:
+        # A loose-test pixel next to sure shadow is shadow: the codec's chroma
+        # error spreads a shadow's colour, it does not make it a creature.
+        grown = _square(sure, reach, False)
+        for y in range(h):
+            for x in range(w):
+                if maybe[y, x] and grown[y, x]:
+                    out[y, x] = False
+                    strong[y, x] = 0
+    if radius <= 0:
+        return
+    near = _square(strong, radius, False)
+    for y in range(h):
+        for x in range(w):
+            if out[y, x] and near[y, x] == 0:
+                out[y, x] = False
+
+
+@njit(cache=True, nogil=True)
+def shadow_mask_window(frame, background, gain, cd2, shadow, x0, y0, x1, y1, out):
+    """Which pixels of ``[y0:y1, x0:x1]`` look like cast shadow (the test alone)."""
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            out[y - y0, x - x0] = shadow_at(frame, background, gain, y, x, cd2, shadow)
+
+
+@njit(cache=True, nogil=True)
+def frame_noise(frame, background, gain, step, stride):
+    """This frame's noise level: the median distance to the background over
+    every ``stride``-th tested pixel (``background`` as in
+    :func:`foreground_coarse_shadow`, tested pixels ``step // 2 + k * step``).
+
+    Lossy codecs re-quantise a static background differently from frame to
+    frame (quality swings between key, reference and other frames), and the
+    calibration frames, mostly key or reference frames, can look far cleaner
+    than the rest; the creatures cover a minority of the pixels, so the median
+    is the codec's noise in this frame. From a 0.25-level histogram to 64.
+    """
+    gh, gw = background.shape[0], background.shape[1]
+    H, W = frame.shape[0], frame.shape[1]
+    bins = 256
+    hist = np.zeros(bins, np.int64)
+    n = 0
+    off = step // 2
+    for i in range(0, gh, stride):
+        y = off + i * step
+        if y >= H:
+            break
+        for j in range(0, gw, stride):
+            x = off + j * step
+            if x >= W:
+                break
+            d0 = np.float32(frame[y, x, 0]) - gain * background[i, j, 0]
+            d1 = np.float32(frame[y, x, 1]) - gain * background[i, j, 1]
+            d2 = np.float32(frame[y, x, 2]) - gain * background[i, j, 2]
+            k = int(4.0 * np.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+            hist[min(k, bins - 1)] += 1
+            n += 1
+    if n == 0:
+        return 0.0
+    half = (n + 1) // 2
+    acc = 0
+    for k in range(bins):
+        acc += hist[k]
+        if acc >= half:
+            return (k + 0.5) / 4.0
+    return 64.0

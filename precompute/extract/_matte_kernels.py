@@ -19,6 +19,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ._kernels import shadow_at
+from ._morphology import square as _square
+
 
 # --- components ----------------------------------------------------------------------
 
@@ -174,56 +177,6 @@ def fill_holes(m):
 # Square windows by running counts along rows, then columns (0/1 uint8 arrays):
 # dilation is "count > 0", erosion "count == 2r + 1" with pixels beyond the
 # edge counting 0 (the ``mode="constant"`` min/max filters).
-
-@njit(cache=True, nogil=True)
-def _window_rows(a, r, erode):
-    h, w = a.shape
-    full = 2 * r + 1
-    out = np.empty((h, w), np.uint8)
-    for y in range(h):
-        acc = 0
-        for x in range(min(r, w)):
-            acc += a[y, x]
-        for x in range(w):
-            if x + r < w:
-                acc += a[y, x + r]
-            if x - r - 1 >= 0:
-                acc -= a[y, x - r - 1]
-            out[y, x] = (acc == full) if erode else (acc > 0)
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _window_cols(a, r, erode):
-    h, w = a.shape
-    full = 2 * r + 1
-    out = np.empty((h, w), np.uint8)
-    acc = np.zeros(w, np.int32)
-    for y in range(min(r, h)):
-        for x in range(w):
-            acc[x] += a[y, x]
-    for y in range(h):
-        if y + r < h:
-            for x in range(w):
-                acc[x] += a[y + r, x]
-        if y - r - 1 >= 0:
-            for x in range(w):
-                acc[x] -= a[y - r - 1, x]
-        if erode:
-            for x in range(w):
-                out[y, x] = acc[x] == full
-        else:
-            for x in range(w):
-                out[y, x] = acc[x] > 0
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _square(a, r, erode):
-    """Erosion or dilation of a 0/1 uint8 array by a ``(2r+1)^2`` square,
-    pixels beyond the edge counting as background."""
-    return _window_cols(_window_rows(a, r, erode), r, erode)
-
 
 @njit(cache=True, nogil=True)
 def clean_mask(crop, close_iterations):
@@ -413,7 +366,8 @@ def _separable_blur(alpha, weights, lo, hi):
 
 
 @njit(cache=True, nogil=True)
-def blob_matte(frame, plate, gain, threshold, comp, label, cy0, cx0, box, pad, weights):
+def blob_matte(frame, plate, gain, threshold, comp, label, cy0, cx0, box, pad, weights,
+               cd2, shadow):
     """The premultiplied RGBA cut-out of one component and its measurements.
 
     Parameters
@@ -431,6 +385,11 @@ def blob_matte(frame, plate, gain, threshold, comp, label, cy0, cx0, box, pad, w
         Room around the box for the feathered edge.
     weights : (2k+1,) float64
         The feather's 1-D Gaussian (``[1.0]`` for none).
+    cd2, shadow
+        The cast-shadow test of :func:`~._kernels.foreground_window_strict`
+        (``shadow[1] <= 0``: off). Outside the interior, pixels that look like
+        shadow get alpha 0: a shadow is far from the plate, so the soft edge
+        would otherwise fade the creature into its own shadow.
 
     The alpha is the difference matte (see :func:`~._segment.difference_matte`)
     blurred by ``weights``.
@@ -487,6 +446,7 @@ def blob_matte(frame, plate, gain, threshold, comp, label, cy0, cx0, box, pad, w
     alpha = np.zeros((h, w), np.float32)
     noise = 0.5 * threshold
     r = 4
+    test_shadow = shadow[1] > 0
     for y in range(h):
         ya = max(y - r, 0)
         yb = min(y + r + 1, h)
@@ -496,6 +456,8 @@ def blob_matte(frame, plate, gain, threshold, comp, label, cy0, cx0, box, pad, w
             elif near[y, x]:
                 d = distance[y, x]
                 if d < noise:
+                    continue
+                if test_shadow and shadow_at(frame, plate, g, y + y0, x + x0, cd2, shadow):
                     continue
                 xa = max(x - r, 0)
                 xb = min(x + r + 1, w)

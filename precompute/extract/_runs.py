@@ -40,6 +40,14 @@ CHUNK = 48
 #: Velocity: a 5-frame median of the world position, then a quadratic
 #: Savitzky-Golay derivative over this many frames.
 VELOCITY_WINDOW = 15
+#: A sprite whose area at the reference depth (area x depth^2) is below
+#: FRAGMENT or above MERGED times its run's median is a fragment (a lone leg, a
+#: creature cut in two) or a merge (two creatures, a creature and clutter): it
+#: is dropped and the run split there.
+FRAGMENT = 0.5
+MERGED = 1.8
+#: Runs shorter than this have too few sprites for a usual size: kept whole.
+MIN_FOR_OUTLIERS = 8
 
 
 @dataclass
@@ -215,6 +223,8 @@ class RunFinisher:
         self.store = TileStore(tile)
         self.dropped_runs = 0
         self.dropped_sprites = 0
+        self.dropped_fragments = 0
+        self.dropped_merged = 0
 
     def _choose_tile_scale(self, radius, depth):
         self.tile_scale = fit_tile_scale(np.asarray(radius) * np.asarray(depth), self.tile)
@@ -260,20 +270,58 @@ class RunFinisher:
             motion = np.stack([X, g.focal * depth], axis=1)
         else:
             motion = np.stack([X, Y], axis=1)
-        self.records.append(dict(
+        area = np.asarray(run.area, np.float64)
+        bbox = np.asarray(run.bbox, np.int64).reshape(n, 4)
+        record = dict(
             track=run.track,
             frame=np.asarray(run.frames, np.int64),
             centroid=centroid,
-            bbox=np.asarray(run.bbox, np.int64).reshape(n, 4),
-            area=np.asarray(run.area, np.float64),
+            bbox=bbox,
+            area=area,
             depth=depth,
             bottom=np.asarray(run.bottom, np.float64),
             radius=np.asarray(run.radius, np.float64),
             motion=motion,
             tiles=np.concatenate(run.tiles),
             mattes=run.mattes,
-        ))
+        )
         run.tiles = []
+        small, large = outliers(area, depth)
+        if not (small.any() or large.any()):
+            self.records.append(record)
+            return
+        self.dropped_fragments += int(small.sum())
+        self.dropped_merged += int(large.sum())
+        # Split the run at the dropped sprites: no transition may assume a
+        # fragment's neighbours follow each other.
+        keep = ~(small | large)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.view(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a < self.min_run:
+                self.dropped_runs += 1
+                self.dropped_sprites += int(b - a)
+                continue
+            part = {k: (v[a:b] if isinstance(v, np.ndarray) else v) for k, v in record.items()}
+            if record["mattes"] is not None:
+                part["mattes"] = record["mattes"][a:b]
+            self.records.append(part)
+
+
+def outliers(area: np.ndarray, depth: np.ndarray):
+    """Fragments and merges of one run: ``(small, large)`` bool arrays.
+
+    Sizes are compared at the reference depth (``area * depth^2``), so a
+    creature walking away is not a fragment; the run's median is its usual size.
+    """
+    n = len(area)
+    none = np.zeros(n, bool)
+    if n < MIN_FOR_OUTLIERS:
+        return none, none
+    size = area * depth * depth
+    ratio = size / max(float(np.median(size)), 1e-9)
+    # Shape alone is no test: a fish that turns to swim upwards changes its
+    # box's aspect ratio four-fold (measured on the synthetic tank).
+    return ratio < FRAGMENT, ratio > MERGED
 
 
 def fit_tile_scale(world_radius, tile: int) -> float:

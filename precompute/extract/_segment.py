@@ -45,6 +45,7 @@ class Blob:
     radius: float           # max |x - cx|, |y - cy| over the matte, px (Chebyshev)
     colour: np.ndarray      # (64,) histogram of RGB (4 levels a channel) under the mask
     border: bool            # the mask touches the image border
+    ghost: bool = False     # background missing from the plate, not a creature (_plate)
 
     def contains(self, point, tolerance: int = 2) -> bool:
         """Whether ``point`` (frame px) lies on the mask, within ``tolerance`` px."""
@@ -80,7 +81,8 @@ def _dilate(m: np.ndarray, size: int) -> np.ndarray:
 def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: float,
                feather: float, plate: np.ndarray, gain: float, threshold: float,
                max_blobs: int | None = None, close_iterations: int = 2,
-               min_cell_count: int = MIN_CELL_COUNT, cell_samples: int = BLOCK * BLOCK) -> list:
+               min_cell_count: int = MIN_CELL_COUNT, cell_samples: int = BLOCK * BLOCK,
+               shadow=None, cd2=None) -> list:
     """Blobs of one frame, largest first.
 
     Parameters
@@ -105,6 +107,9 @@ def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: flo
     min_cell_count, cell_samples : int
         A cell is a candidate with at least ``min_cell_count`` foreground samples
         out of the ``cell_samples`` the kernel tested.
+    shadow, cd2 : optional
+        The cast-shadow test (``(lo, hi, rel)`` float32 and the ``(H, W)``
+        squared chromaticity tolerance): shadow pixels stay out of the soft edge.
 
     The crop work (cleaning, components, the matte) runs in the compiled kernels
     of :mod:`._matte_kernels`; :func:`clean_crop` and :func:`difference_matte`
@@ -132,8 +137,15 @@ def find_blobs(frame: np.ndarray, counts: np.ndarray, window_mask, min_area: flo
         found = found[:max_blobs]
     weights = _feather_weights(float(feather))
     pad = int(np.ceil(3 * feather)) + 2
-    return [_make_blob(frame, plate, gain, threshold, x0, y0, comp, label, box, pad, weights)
+    if shadow is None or cd2 is None:
+        shadow, cd2 = _NO_SHADOW, _NO_CD2
+    return [_make_blob(frame, plate, gain, threshold, x0, y0, comp, label, box, pad, weights,
+                       cd2, shadow)
             for _, x0, y0, comp, label, box in found]
+
+
+_NO_SHADOW = np.zeros(7, np.float32)
+_NO_CD2 = np.zeros((1, 1), np.float32)
 
 
 @functools.lru_cache(maxsize=8)
@@ -208,10 +220,11 @@ def colour_histogram(pixels: np.ndarray) -> np.ndarray:
 
 
 def _make_blob(frame, plate, gain, threshold, cx0, cy0, comp, label, box, pad,
-               weights) -> Blob:
+               weights, cd2, shadow) -> Blob:
     (x0, y0, rgba, mask, area, cx, cy, radius, hist, bx0, by0, bx1, by1,
      border) = blob_matte(frame, plate, np.float32(gain), float(threshold), comp, int(label),
-                          int(cy0), int(cx0), np.asarray(box, np.int64), int(pad), weights)
+                          int(cy0), int(cx0), np.asarray(box, np.int64), int(pad), weights,
+                          cd2, shadow)
     total = hist.sum()
     colour = hist / total if total else hist.astype(np.float64)
     return Blob(x0=int(x0), y0=int(y0), rgba=rgba, mask=mask, area=float(area),

@@ -15,6 +15,40 @@ from pathlib import Path
 import numpy as np
 
 from engine.bundle import ArraySpec, Schema, read_container, write_container
+from engine.bundle._meta import Field, integer, number
+from engine.bundle._schema import (FPS, MAX_COORDINATE, MAX_FRAME_SIDE, MAX_PICTURE_SIDE,
+                                   MAX_TILE, PLANE, TILE, TILE_SCALE, check_tile)
+
+#: What ``vsprite build`` and ``vsprite inspect`` read from a ``.sprites`` file's
+#: metadata (FORMAT.md); the shared fields come from the bundle schema, so that a
+#: file that loads here builds a bundle that loads too.
+SPRITES_META = {
+    "fps": FPS,
+    "tile": TILE,
+    "tile_scale": TILE_SCALE,
+    "frame_size": Field("list", required=True, low=2, high=2,
+                        items=integer(1, MAX_FRAME_SIDE)),
+    "frames_read": integer(0, 2 ** 31 - 1, required=True),
+    "frames_with_sprites": integer(0, 2 ** 31 - 1, required=True),
+    "plane": PLANE,
+    "mirrored_sprites": integer(0, 2 ** 31 - 1),
+    # Counts the report and its warnings read as int(value or 0).
+    **{key: integer(0, 2 ** 63 - 1, nullable=True)
+       for key in ("dropped_fragments", "dropped_merged", "dropped_sprites", "ghost_blobs",
+                   "plate_repaired_px", "plate_unresolved_px")},
+    # The floor camera of ground-plane footage; the build checks their finiteness.
+    "horizon_row": number(-1e7, 1e7, finite=False),
+    "focal_px": number(1e-3, 1e7, finite=False),
+    "image_centre": Field("list", nullable=True, low=2, high=2, items=number(-1e7, 1e7)),
+    "options": Field("object"),
+}
+
+
+def _check_frames(meta, arrays, dims):
+    if int(meta.get("frames_with_sprites", 0)) > int(meta.get("frames_read", 0)):
+        return (f"metadata frames_with_sprites = {meta['frames_with_sprites']} is more than "
+                f"frames_read = {meta['frames_read']}")
+    return None
 
 
 def _check_runs(meta, arrays, dims):
@@ -43,24 +77,28 @@ SPRITES_SCHEMA = Schema(
         "run": ArraySpec("<i4", ("N",), nonnegative=True,
                          doc="run id; runs are contiguous and sorted"),
         "track": ArraySpec("<i4", ("N",), nonnegative=True, doc="creature (track) id"),
-        "centroid": ArraySpec("<f4", ("N", 2), finite=True,
+        "centroid": ArraySpec("<f4", ("N", 2), finite=True, bound=MAX_COORDINATE,
                               doc="alpha-weighted centroid in source pixels (x right, y down)"),
         "bbox": ArraySpec("<i4", ("N", 4), doc="x0, y0, x1, y1 (exclusive) in source pixels"),
-        "area": ArraySpec("<f4", ("N",), finite=True, nonnegative=True,
+        "area": ArraySpec("<f4", ("N",), finite=True, nonnegative=True, bound=1e12,
                           doc="alpha sum in source pixels, before correction"),
-        "depth": ArraySpec("<f4", ("N",), finite=True, doc="relative depth, reference = 1"),
-        "scale": ArraySpec("<f4", ("N",), finite=True,
+        "depth": ArraySpec("<f4", ("N",), finite=True, bound=MAX_COORDINATE,
+                       doc="relative depth, reference = 1"),
+        "scale": ArraySpec("<f4", ("N",), finite=True, bound=MAX_COORDINATE,
                            doc="tile px per source px applied to this sprite"),
-        "position": ArraySpec("<f4", ("N", 3), finite=True,
+        "position": ArraySpec("<f4", ("N", 3), finite=True, bound=MAX_COORDINATE,
                               doc="world position X, Y (up), Z = depth; world unit = "
                                   "one source pixel at depth 1"),
-        "velocity": ArraySpec("<f4", ("N", 2), finite=True,
+        "velocity": ArraySpec("<f4", ("N", 2), finite=True, bound=MAX_COORDINATE,
                               doc="world units per frame in the motion plane (x right, y up)"),
         "mirrored": ArraySpec("|u1", ("N",), doc="1 if a mirrored copy (--mirror)"),
         "background": ArraySpec("|u1", ("H", "W", 3), required=False,
                                 doc="background plate, RGB"),
     },
-    checks=(_check_runs,),
+    meta=SPRITES_META,
+    dims={"N": (0, 2 ** 31 - 2), "T": (1, MAX_TILE), "H": (1, MAX_PICTURE_SIDE),
+          "W": (1, MAX_PICTURE_SIDE)},
+    checks=(check_tile, _check_frames, _check_runs),
 )
 
 

@@ -15,8 +15,9 @@ def summarise(sprites) -> dict:
     """The numbers ``vsprite inspect`` shows, as a JSON-able dict."""
     meta = sprites.meta
     n = len(sprites)
-    run_lengths = np.bincount(sprites.run) if n else np.zeros(0, np.int64)
-    run_lengths = run_lengths[run_lengths > 0]
+    # Counted per distinct id, never by bincount: an array sized by the largest
+    # run id read from the file would let one id of 2**31-1 reserve 16 GiB.
+    run_lengths = np.unique(sprites.run, return_counts=True)[1] if n else np.zeros(0, np.int64)
     speed = np.hypot(sprites.velocity[:, 0], sprites.velocity[:, 1]) if n else np.zeros(0)
     frames_read = int(meta.get("frames_read", 0))
     with_sprites = int(meta.get("frames_with_sprites", 0))
@@ -50,9 +51,23 @@ def summarise(sprites) -> dict:
         "background": meta.get("background"),
         "threshold": meta.get("threshold"),
         "noise_level": meta.get("noise_level"),
+        "shadows": meta.get("shadows"),
+        "dropped_fragments": int(meta.get("dropped_fragments", 0) or 0),
+        "dropped_merged": int(meta.get("dropped_merged", 0) or 0),
+        "dropped_short": int(meta.get("dropped_sprites", 0) or 0),
+        "ghost_blobs": int(meta.get("ghost_blobs", 0) or 0),
+        "plate_repaired_px": int(meta.get("plate_repaired_px", 0) or 0),
+        "plate_unresolved_px": int(meta.get("plate_unresolved_px", 0) or 0),
+        "warnings": _warnings(sprites),
         "source": meta.get("source"),
         "producer": meta.get("producer"),
     }
+
+
+def _warnings(sprites) -> list:
+    from ._quality import quality_warnings
+
+    return quality_warnings(sprites)
 
 
 def _text(path, s: dict) -> str:
@@ -74,8 +89,13 @@ def _text(path, s: dict) -> str:
         f"  speed          {fmt(s['speed'])} world units per frame",
         f"  plane          {s['plane']} (depth cue: {s['depth_cue']})",
         f"  background     {s['background']}, threshold {s['threshold']}, noise level "
-        f"{s['noise_level']}",
+        f"{s['noise_level']}" + (f", shadows {s['shadows']}" if s["shadows"] else ""),
+        f"  dropped        {s['dropped_fragments']} fragment(s), {s['dropped_merged']} merged, "
+        f"{s['dropped_short']} in short runs",
+        f"  plate          {s['plate_repaired_px']} px rebuilt from uncovered frames, "
+        f"{s['ghost_blobs']} ghost blob(s), {s['plate_unresolved_px']} px never uncovered",
     ]
+    lines += [f"  warning        {w}" for w in s["warnings"]]
     return "\n".join(lines)
 
 

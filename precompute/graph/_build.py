@@ -25,6 +25,7 @@ from engine.errors import VspriteError
 from precompute.costs import sprite_features, transition_topk
 
 from ._edges import EdgeList, largest_scc, prune_candidates, subgraph
+from ._footage_camera import footage_camera_meta
 from ._options import COMPRESSED_ARRAYS, MIN_SPRITES, BuildOptions
 from ._rollout import greedy_rollouts, heading_error
 from ._values import (bellman_residual, blend_in_values, compass_directions, direction_cost,
@@ -233,6 +234,9 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
         "options": options.as_meta(),
         "stats": stats,
     }
+    camera = footage_camera_meta(meta_in, sprites.arrays())
+    if camera is not None:
+        meta["camera"] = camera
     compress = COMPRESSED_ARRAYS if options.compress else ("background",)
     return BuiltBundle(meta, arrays, compress)
 

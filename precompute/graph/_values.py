@@ -27,7 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+from engine.sim.policy import backup as _backup
+from engine.sim.policy import policy_iteration as _policy_iteration
 
 from ._edges import EdgeList
 
@@ -198,19 +201,6 @@ def _node_cost(edges: EdgeList, node_cost) -> np.ndarray:
     return nc
 
 
-@njit(cache=True, parallel=True)
-def _backup(offsets, target, cost, node_cost, alpha, v_in, v_out):
-    n = offsets.shape[0] - 1
-    for i in prange(n):
-        best = np.inf
-        for e in range(offsets[i], offsets[i + 1]):
-            j = target[e]
-            f = cost[e] + node_cost[j] + alpha * v_in[j]
-            if f < best:
-                best = f
-        v_out[i] = best
-
-
 @njit(cache=True)
 def _gauss_seidel(offsets, target, cost, node_cost, alpha, v, step, max_sweeps):
     """Reverse-order Gauss-Seidel sweeps in place until no value moves by > step."""
@@ -233,89 +223,3 @@ def _gauss_seidel(offsets, target, cost, node_cost, alpha, v, step, max_sweeps):
         if change <= step:
             break
     return sweeps
-
-
-@njit(cache=True)
-def _evaluate_policy(succ, step_cost, alpha, v, state, path):
-    """Exact values of a deterministic policy: ``v[i] = step_cost[i] + alpha v[succ[i]]``."""
-    n = succ.shape[0]
-    state[:] = 0          # 0 new, 1 on the current walk, 2 done
-    where = np.empty(n, dtype=np.int64)
-    for s in range(n):
-        if state[s] != 0:
-            continue
-        length = 0
-        u = s
-        while state[u] == 0:
-            state[u] = 1
-            where[u] = length
-            path[length] = u
-            length += 1
-            u = succ[u]
-        if state[u] == 1:
-            # The walk closed a cycle path[p:length]; its first node's value is a
-            # geometric sum around the cycle.
-            p = where[u]
-            acc = 0.0
-            power = 1.0
-            for t in range(p, length):
-                acc += power * step_cost[path[t]]
-                power *= alpha
-            v[u] = acc / (1.0 - power)
-            state[u] = 2
-            for t in range(length - 1, p, -1):
-                x = path[t]
-                v[x] = step_cost[x] + alpha * v[succ[x]]
-                state[x] = 2
-            length = p
-        for t in range(length - 1, -1, -1):
-            x = path[t]
-            v[x] = step_cost[x] + alpha * v[succ[x]]
-            state[x] = 2
-
-
-@njit(cache=True)
-def _policy_iteration(offsets, target, cost, node_cost, alpha, v, max_rounds):
-    """Policy iteration in place on ``v``; returns (rounds, settled)."""
-    n = offsets.shape[0] - 1
-    choice = np.empty(n, dtype=np.int64)      # chosen edge per node
-    succ = np.empty(n, dtype=np.int64)
-    step_cost = np.empty(n, dtype=np.float64)
-    state = np.zeros(n, dtype=np.int8)
-    path = np.empty(n, dtype=np.int64)
-    # First policy: greedy with respect to the starting values.
-    for i in range(n):
-        best = np.inf
-        arg = offsets[i]
-        for e in range(offsets[i], offsets[i + 1]):
-            f = cost[e] + node_cost[target[e]] + alpha * v[target[e]]
-            if f < best:
-                best = f
-                arg = e
-        choice[i] = arg
-    rounds = 0
-    while rounds < max_rounds:
-        rounds += 1
-        for i in range(n):
-            e = choice[i]
-            succ[i] = target[e]
-            step_cost[i] = cost[e] + node_cost[target[e]]
-        _evaluate_policy(succ, step_cost, alpha, v, state, path)
-        changed = 0
-        for i in range(n):
-            e0 = choice[i]
-            current = cost[e0] + node_cost[target[e0]] + alpha * v[target[e0]]
-            best = current
-            arg = e0
-            for e in range(offsets[i], offsets[i + 1]):
-                f = cost[e] + node_cost[target[e]] + alpha * v[target[e]]
-                if f < best:
-                    best = f
-                    arg = e
-            # Switch only on a real improvement, so rounding cannot make it cycle.
-            if arg != e0 and best < current - 1e-12 * (abs(current) + 1e-300):
-                choice[i] = arg
-                changed += 1
-        if changed == 0:
-            return rounds, True
-    return rounds, False

@@ -12,6 +12,7 @@ DEMOS = Path(__file__).resolve().parents[2] / "demos"
     ("mouse_fish.py", []),
     ("keyboard.py", []),
     ("flocking.py", ["--count", "120"]),
+    ("two_species.py", []),
 ])
 def test_demo_runs_in_a_window(run_in_display, demo, extra):
     proc = run_in_display([sys.executable, str(DEMOS / demo), "--frames", "20", *extra])
@@ -19,7 +20,8 @@ def test_demo_runs_in_a_window(run_in_display, demo, extra):
     assert proc.stderr.strip() == ""
 
 
-@pytest.mark.parametrize("demo", ["mouse_fish.py", "keyboard.py", "flocking.py"])
+@pytest.mark.parametrize("demo", ["mouse_fish.py", "keyboard.py", "flocking.py",
+                                  "two_species.py"])
 def test_demo_without_a_display_says_so_in_one_line(run_without_display, demo):
     proc = run_without_display([sys.executable, str(DEMOS / demo), "--frames", "5"])
     assert proc.returncode == 1

@@ -67,8 +67,11 @@ def test_gif_and_png_folder(tmp_path):
     with open_video_writer(tmp_path / "pngs", fps=10) as writer:
         for f in frames:
             writer.write(f)
-    files = sorted((tmp_path / "pngs").iterdir())
+    files = sorted((tmp_path / "pngs").glob("*.png"))
     assert [p.name for p in files] == [f"frame_{i:05d}.png" for i in range(4)]
+    # Besides the frames, only the marker that makes the folder vsprite's own.
+    assert {p.name for p in (tmp_path / "pngs").iterdir()} - {p.name for p in files} == {
+        ".vsprite-output.json"}
     assert (np.asarray(Image.open(files[2])) == frames[2]).all()
 
 

@@ -305,3 +305,52 @@ def test_depth_order_holds_with_more_pages_than_one_draw_binds(gl):
         assert 0 <= gx < W
         np.testing.assert_array_equal(img[gy, gx], [0, 255, 0])
     r.release()
+
+
+def test_two_bundles_share_one_depth_sorted_pass(gl):
+    # A translucent red sprite of bundle 0 in front of an opaque green of bundle 1,
+    # and the reverse: the order holds across bundles, and each bundle keeps its
+    # own tiles and billboard size (bundle 1 has 16 px tiles at tile_scale 0.5,
+    # so its billboards are 32 units wide like bundle 0's).
+    red = np.zeros((1, 32, 32, 4), np.uint8)
+    red[:] = (128, 0, 0, 128)
+    green = np.zeros((2, 16, 16, 4), np.uint8)
+    green[1] = GREEN
+    fish, crab = bundle_from_tiles(red), bundle_from_tiles(green, tile_scale=0.5)
+    r = Renderer(gl, [fish, crab], size=(W, H), clear_color=(0, 0, 1))
+    cam = Camera(position=(0, 0, 100), target=(0, 0, 0), size=(W, H))
+    for order in ((0, 1), (1, 0)):
+        pos = np.array([[0, 0, 0], [0, 0, -20]], np.float32)[list(order)]
+        kinds = np.array([0, 1])[list(order)]
+        ids = np.array([0, 1])[list(order)]
+        r.render(cam, pos, ids, bundle_index=kinds)
+        img = r.read_pixels()
+        np.testing.assert_allclose(img[H // 2, W // 2].astype(int), [128, 127, 0], atol=2)
+    # Same world size: the green square spans 32 units at z = -20.
+    r.render(cam, np.array([[0, 0, -20]], np.float32), np.array([1]), bundle_index=1)
+    cols = np.flatnonzero(r.read_pixels()[H // 2, :, 1] > 128)
+    assert (cols.max() + 1 - cols.min()) == pytest.approx(32 * cam.pixels_per_unit(120), abs=1.5)
+    with pytest.raises(ValueError, match="sprite ids"):
+        r.render(cam, np.zeros((1, 3), np.float32), np.array([1]), bundle_index=0)
+    r.release()
+
+
+def test_drawing_over_an_existing_frame_keeps_it(gl):
+    tiles = box_tile(32, RED, (8, 8, 24, 24))[None]
+    r = Renderer(gl, bundle_from_tiles(tiles), size=(W, H))
+    cam = Camera(position=(0, 0, 100), target=(0, 0, 0), size=(W, H))
+    for clear in (False, "depth"):
+        r.fbo.use()
+        r.fbo.clear(0.0, 0.5, 0.0, 1.0, depth=1.0)     # "the game's frame"
+        r.render(cam, np.zeros((1, 3), np.float32), np.array([0]), clear=clear)
+        img = r.read_pixels()
+        np.testing.assert_array_equal(img[5, 5], [0, 128, 0])           # kept
+        np.testing.assert_array_equal(img[H // 2, W // 2], [255, 0, 0])  # drawn over it
+    # With clear=False the game's depth hides sprites behind its objects.
+    r.fbo.use()
+    r.fbo.clear(0.0, 0.5, 0.0, 1.0, depth=0.0)
+    r.render(cam, np.zeros((1, 3), np.float32), np.array([0]), clear=False)
+    np.testing.assert_array_equal(r.read_pixels()[H // 2, W // 2], [0, 128, 0])
+    r.render(cam, np.zeros((1, 3), np.float32), np.array([0]))
+    np.testing.assert_array_equal(r.read_pixels()[5, 5], [0, 0, 0])  # the default clears
+    r.release()

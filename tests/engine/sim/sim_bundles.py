@@ -135,9 +135,10 @@ def bundle_arrays(n_runs=24, run_length=40, jumps=6, speed=(1.0, 2.0), turn=0.02
     return meta, arrays
 
 
-def make_bundle(path, plane="image", **kwargs):
+def make_bundle(path, plane="image", fps=25.0, **kwargs):
     """Write a synthetic bundle to ``path`` and load it back through the validator."""
     meta, arrays = bundle_arrays(**kwargs)
     meta["plane"] = plane
+    meta["fps"] = float(fps)
     save_bundle(path, meta, arrays)
     return load_bundle(path)

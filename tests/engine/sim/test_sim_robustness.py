@@ -35,7 +35,7 @@ def test_a_million_steps_stay_finite_in_range_and_moving(bundle):
     world.set_role(np.arange(5), "predator")
     rng = np.random.default_rng(7)
     lo, hi = world.bounds
-    n_tiles, n_dir = bundle.n_sprites, len(bundle.directions)
+    n_tiles = bundle.n_sprites
     total, chunk, sample = 1_000_000, 500, 50
     seen_lo, seen_hi = world.position.copy(), world.position.copy()
     for _ in range(total // chunk):
@@ -58,7 +58,7 @@ def test_a_million_steps_stay_finite_in_range_and_moving(bundle):
         s = world.sprite
         assert s.min() >= 0 and s.max() < n_tiles
         assert world.blend.min() >= 0 and world.blend.max() <= bundle.blend_frames
-        assert world.sector.min() >= -1 and world.sector.max() < n_dir
+        assert world.sector.min() >= -1 and world.sector.max() < len(world.table_directions)
         # Not stuck: every sprite moves (a creature held against a corner by
         # the keys hovers there, so only a little), and its animation does not
         # freeze on one tile.

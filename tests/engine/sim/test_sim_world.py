@@ -11,7 +11,7 @@ from sim_bundles import make_bundle
 
 from engine.bundle import Bundle
 from engine.errors import VspriteError
-from engine.sim import Controller, World, keys_to_goal
+from engine.sim import DEFAULT_NOVELTY, Controller, World, keys_to_goal
 
 WIDE = ((-1e5, -1e5, -10.0), (1e5, 1e5, 10.0))  # a tank with walls out of reach
 
@@ -93,7 +93,8 @@ def test_fixed_step_accumulator_is_independent_of_display_rate(bundle):
     # A long stall runs at most max_catch_up steps, instead of snowballing.
     world = World(bundle)
     world.add(1)
-    world.advance(10.0)
+    with pytest.warns(RuntimeWarning, match="max_catch_up"):
+        world.advance(10.0)
     assert world.steps == world.max_catch_up
 
 
@@ -174,12 +175,14 @@ def odd_directions_bundle(tmp_path_factory):
                        directions=np.radians([10.0, 80.0, 150.0, 200.0, 300.0]))
 
 
-@pytest.mark.parametrize("which", ["compass", "uneven"])
-def test_greedy_choice_follows_the_tables(bundle, odd_directions_bundle, which):
-    """Ground truth: the kernel's choice minimises F exactly as FORMAT.md defines it
-    (interpolated directions, blend-in levels, free play)."""
+@pytest.mark.parametrize("which,novelty", [("compass", 0.0), ("uneven", 0.0),
+                                           ("compass", DEFAULT_NOVELTY)])
+def test_greedy_choice_follows_the_tables(bundle, odd_directions_bundle, which, novelty):
+    """Ground truth: without novelty, the kernel's choice minimises F exactly as
+    FORMAT.md defines it (interpolated directions, blend-in levels, free play);
+    with it, it costs at most the novelty penalty more."""
     bundle = bundle if which == "compass" else odd_directions_bundle
-    world = World(bundle, bounds=WIDE, seed=5)
+    world = World(bundle, bounds=WIDE, seed=5, novelty=novelty, max_direction_gap=None)
     world.heading_trim = 0.0  # the trim moves the lookup angle on purpose
     rng = np.random.default_rng(0)
     n = 600
@@ -197,6 +200,8 @@ def test_greedy_choice_follows_the_tables(bundle, odd_directions_bundle, which):
         world.set_goal(None, angles)
         sprite, sector, blend = world.sprite.copy(), world.sector.copy(), world.blend.copy()
         heading = world.heading.copy()
+        # The novelty penalty's bound: what a choice may cost above the least F.
+        slack = world.novelty * bundle.sigma * (1 + world._arrays["streak"][:n])
         world.step()
         goal = world.goal.copy()
         reference = _reference_choice(bundle, sprite, goal, sector, blend, heading,
@@ -211,7 +216,8 @@ def test_greedy_choice_follows_the_tables(bundle, odd_directions_bundle, which):
             chosen = np.flatnonzero(bundle.edge_target[e0:e0 + len(future)] == world.sprite[k])
             assert chosen.size, f"sprite {k} moved along no edge"
             # The fast atan2 can shift the weight by ~1e-4: allow near ties only.
-            assert future[chosen].min() <= future.min() + 1e-3 * (1 + abs(future.min()))
+            assert future[chosen].min() <= (future.min() + 1e-3 * (1 + abs(future.min()))
+                                            + slack[k])
             assert world.blend[k] == max(level - 1, 0)
             checked_levels.add(min(level, 1))
     assert checked_levels == {-1, 0, 1}
@@ -242,7 +248,8 @@ def test_temperature_draws_follow_the_softmax(bundle):
 
 
 def test_sector_change_restarts_the_blend_countdown(bundle):
-    world = World(bundle, bounds=WIDE)
+    # Sectors of the bundle's own 8 directions (no tables solved in between).
+    world = World(bundle, bounds=WIDE, max_direction_gap=None)
     world.add(1, position=(0, 0, 0), controller="scripted")
     world.set_goal([0], 0.0)
     levels = []
@@ -284,7 +291,8 @@ def test_choice_tables_give_the_cheapest_edge(bundle, odd_directions_bundle):
     rng = np.random.default_rng(3)
     for b in (bundle, odd_directions_bundle):
         (_, offsets, target, cost, directions, _, _, future, free_future, choice_w,
-         choice_e, free_best) = _kernel_tables(b)
+         choice_e, free_best) = _kernel_tables(b, b.directions, b.direction_cost,
+                                               b.value_direction)
         n_levels, n_sprites, n_dir = future.shape
         checked = 0
         for _ in range(3000):

@@ -121,12 +121,20 @@ def test_rendered_sprites_are_where_the_plan_puts_them(scene_file, swim_bundle, 
     background = np.array([0, 0, 51])
     step, frac, _ = frame_schedule(plan)
     assert np.all(frac == 0)  # output fps = bundle fps: one step per frame
+    tiles = swim_bundle.tile_bounds.astype(float)
+    size = swim_bundle.tile_size / swim_bundle.tile_scale
+    assert swim_bundle.meta["plane"] == "ground"
     for k, frame in enumerate(render_frames(plan, ctx=gl, progress=False)):
         if k % 10:
             continue
         for i in range(2):
-            x, y = camera.project(world[i, step[k]])
-            # The tile's centre is the creature's centroid: opaque fish colour there.
+            # A floor's billboard stands on its lowest opaque row (the position):
+            # the middle of the opaque part is that far above it, along the
+            # camera's up (billboards face the camera).
+            y0, y1 = tiles[plan.sprites[i, step[k]], [1, 3]]
+            up = (y1 - (y0 + y1) / 2) / swim_bundle.tile_size * size
+            x, y = camera.project(world[i, step[k]] + up * camera.basis()[1])
+            # There: opaque fish colour.
             patch = frame[int(y) - 1:int(y) + 2, int(x) - 1:int(x) + 2].reshape(-1, 3)
             assert np.abs(patch.astype(int) - background).sum(axis=1).max() > 60
         corner = frame[:3, :3].reshape(-1, 3).astype(int)

@@ -23,7 +23,9 @@ def sprites_file(tmp_path_factory):
 
 def _error_line(capsys):
     err = capsys.readouterr().err.strip()
-    assert err.startswith("vsprite: error: ")
+    # A value outside an option's limits is argparse's line: "vsprite build: error: ...".
+    assert err.startswith(("vsprite: error: ", "vsprite build: error: ",
+                           "vsprite make: error: ")), err
     assert "\n" not in err and "Traceback" not in err
     return err
 

@@ -19,6 +19,8 @@ def test_every_frame_gives_one_sprite(fishtank_sprites):
     assert len(sprites) >= 0.95 * usable.sum()
     assert not truth.touches_border[sprites.frame, 0].any()
     assert sprites.meta["frames_read"] == truth.frames
+    # --plane auto (the default) sees a side view of a tank, not a floor.
+    assert sprites.meta["plane"] == "image", sprites.meta["plane_evidence"]
 
 
 def test_mattes_match_true_masks(fishtank_sprites):

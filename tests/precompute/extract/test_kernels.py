@@ -45,8 +45,11 @@ def test_coarse_counts_match_numpy():
     gain = np.float32(1.05)
     counts = np.full(((H + block - 1) // block, (W + block - 1) // block), 99, np.int32)
     off = step // 2
-    k.foreground_coarse(frame, np.ascontiguousarray(plate[off::step, off::step]), gain,
-                        np.ascontiguousarray(tau2[off::step, off::step]), block, step, counts)
+    tested = np.ascontiguousarray(tau2[off::step, off::step])
+    no_shadow = np.zeros(3, np.float32)  # hi <= 0: the shadow test is off
+    k.foreground_coarse_shadow(frame, np.ascontiguousarray(plate[off::step, off::step]), gain,
+                               tested, np.float32(0), np.zeros_like(tested), no_shadow, block,
+                               step, counts)
     d = frame.astype(np.float32) - gain * plate
     fg = np.zeros((H, W), bool)
     fg[off::step, off::step] = ((d * d).sum(-1) > tau2)[off::step, off::step]

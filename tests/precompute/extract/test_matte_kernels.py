@@ -116,7 +116,8 @@ def test_blob_matte_matches_the_scipy_reference():
     pad = int(np.ceil(3 * feather)) + 2
     (x0, y0, rgba, mask, area, cx, cy, radius, hist, bx0, by0, bx1, by1,
      border) = mk.blob_matte(frame, plate, np.float32(gain), threshold, comp, 1, 0, 0,
-                             boxes[0], pad, _feather_weights(feather))
+                             boxes[0], pad, _feather_weights(feather),
+                             np.zeros((1, 1), np.float32), np.zeros(7, np.float32))
     # The reference: the same window, difference_matte and gaussian_filter.
     h, w = rgba.shape[:2]
     m = inside[y0:y0 + h, x0:x0 + w]

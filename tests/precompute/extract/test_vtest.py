@@ -62,3 +62,34 @@ def test_contact_sheet(pedestrians, tmp_path):
     write_sheet(pedestrians, path)
     with Image.open(path) as im:
         assert im.size[0] == 8 * 128
+
+
+#: Share of opaque tile pixels that match the plate behind them, measured on the
+#: code before issue 11 (commit 89ce2fb, same options): the grey pads of floor,
+#: shadow and halo cut out with every pedestrian.
+PLATE_SHARE_BEFORE = 0.0196
+
+
+def _plate_share(s, tolerance=12):
+    """Opaque tile pixels within ``tolerance`` (every channel) of the plate
+    pixel behind them, mapped back through the centroid and the tile scale."""
+    plate = s.background.astype(np.int16)
+    H, W = plate.shape[:2]
+    offsets = np.arange(s.tile_size) + 0.5 - s.tile_size / 2.0
+    opaque = match = 0
+    for i in range(len(s)):
+        ys, xs = np.nonzero(s.tiles[i, ..., 3] == 255)
+        if ys.size == 0:
+            continue
+        sx = np.rint(s.centroid[i, 0] + offsets[xs] / s.scale[i]).astype(int).clip(0, W - 1)
+        sy = np.rint(s.centroid[i, 1] + offsets[ys] / s.scale[i]).astype(int).clip(0, H - 1)
+        d = np.abs(s.tiles[i, ys, xs, :3].astype(np.int16) - plate[sy, sx]).max(axis=1)
+        opaque += ys.size
+        match += int((d <= tolerance).sum())
+    return match / max(opaque, 1)
+
+
+def test_tiles_carry_no_floor(pedestrians):
+    share = _plate_share(pedestrians)
+    assert share <= PLATE_SHARE_BEFORE / 3, share
+    assert pedestrians.meta["shadows"] == "remove"

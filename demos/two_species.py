@@ -1,0 +1,70 @@
+"""Two species in one tank: a school of fish and a few big ones of another bundle,
+drawn by one renderer in one depth-sorted pass.
+
+    python demos/two_species.py [--fish FISH.vsb] [--other OTHER.vsb] [--count 40]
+
+Each bundle has its own World (its own graph, tables and walls); the renderer
+takes both bundles and a per-sprite ``bundle_index``, so a fish swimming behind
+a big one is hidden by it, whichever bundle it comes from. Without ``--other``
+the second species is a stand-in: the shipped fish, tinted red. Esc quits.
+"""
+
+import argparse
+
+import numpy as np
+
+import engine
+
+
+def tinted(bundle):
+    """The bundle with red-tinted tiles (a stand-in second species)."""
+    arrays = bundle.arrays()
+    tiles = arrays["tiles"].astype(np.float32)
+    tiles[..., 0] = np.minimum(tiles[..., 3], tiles[..., 0] * 1.4 + 40 * (tiles[..., 3] / 255))
+    tiles[..., 1:3] *= 0.6
+    arrays["tiles"] = tiles.astype(np.uint8)
+    return engine.Bundle(bundle.meta, arrays)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fish", help="the school's bundle (default: the shipped fish)")
+    parser.add_argument("--other", help="the second species' bundle (default: tinted fish)")
+    parser.add_argument("--count", type=int, default=40, help="fish in the school (default 40)")
+    parser.add_argument("--frames", type=int, help="quit after this many frames")
+    args = parser.parse_args()
+
+    fish = engine.load_bundle(args.fish)
+    other = engine.load_bundle(args.other) if args.other else tinted(fish)
+    school = engine.World(fish, seed=1)
+    school.add(args.count, controller="flock", scale=0.5)
+    school.set_flocking(engine.app.school_settings(school.body_size * 0.5))
+    big = engine.World(other, bounds=school.bounds, seed=2)  # one tank for both
+    big.add(3, controller="free", scale=1.5)
+
+    with engine.Window(title="vsprite: two species") as window:
+        renderer = engine.Renderer(window.ctx, [fish, other], size=None,
+                                   background=engine.background_for(fish))
+        window.on_key(lambda key, action, mods: window.request_close()
+                      if action == "press" and key == "escape" else None)
+
+        def frame(dt):
+            size = window.framebuffer_size
+            a, b = school.advance(dt), big.advance(dt)
+            positions = np.concatenate([school.draw_positions(a), big.draw_positions(b)])
+            renderer.render(engine.camera_for(school, size), positions,
+                            np.concatenate([school.sprite, big.sprite]),
+                            scale=np.concatenate([school.scale, big.scale]),
+                            bundle_index=np.repeat([0, 1], [school.n, big.n]),
+                            target=window.framebuffer, size=size,
+                            text=f"{window.fps:.0f} fps   {school.n} + {big.n} fish")
+
+        window.run(frame, max_frames=args.frames)
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except engine.VspriteError as exc:
+        raise SystemExit(f"two_species: {exc}")

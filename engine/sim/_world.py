@@ -20,6 +20,9 @@ from ._directions import MAX_GAP_DEG, refined_tables
 # flocking, steps alternating with other work: parallel took 2x the serial time at
 # 2,048 sprites, 1.2x at 4,096, 0.9x at 8,192 and 0.8x at 20,000.)
 PARALLEL_MIN_SPRITES = 8192
+#: advance() calls in a row that hit max_catch_up before it warns (one hitch,
+#: such as the first frame's compilation, is not a slow simulation).
+_SUSTAINED_CAPS = 3
 #: World.novelty by default (units of the bundle's sigma); see World.
 DEFAULT_NOVELTY = 0.05
 #: Tiles each sprite remembers for the novelty penalty.
@@ -146,6 +149,8 @@ class World:
         #: Steps :meth:`advance` dropped because of ``max_catch_up`` (it warns
         #: the first time).
         self.dropped_steps = 0
+        self._capped_calls = 0   # advance calls in a row that hit max_catch_up
+        self._warned_slow = False
         self._accumulator = 0.0
         self._alpha = 0.0
         self.steps = 0
@@ -995,9 +1000,11 @@ class World:
 
         Runs as many fixed steps of ``1 / bundle.fps`` seconds as have accumulated
         (at most ``max_catch_up`` per call, so a stall does not snowball: steps
-        beyond it are dropped, counted in :attr:`dropped_steps`, with a warning
-        the first time) and returns the fraction of a step left over, for
-        :meth:`draw_positions`.
+        beyond it are dropped and counted in :attr:`dropped_steps`) and returns
+        the fraction of a step left over, for :meth:`draw_positions`. A single
+        hitch (the first frame's kernel compilation, a window being dragged) is
+        dropped quietly; when the cap is hit on several calls in a row the
+        simulation cannot keep real time, and a warning says so, once.
         """
         dt = float(dt)
         if not (math.isfinite(dt) and dt >= 0):
@@ -1006,13 +1013,17 @@ class World:
         steps = int(self._accumulator / self.step_seconds)
         if steps > self.max_catch_up:
             dropped = steps - self.max_catch_up
-            if not self.dropped_steps:
+            self._capped_calls += 1
+            if self._capped_calls == _SUSTAINED_CAPS and not self._warned_slow:
+                self._warned_slow = True
                 warnings.warn(f"World.advance: {steps} steps were due, max_catch_up is "
                               f"{self.max_catch_up}; dropping {dropped} (the simulation "
                               f"runs slower than real time)", RuntimeWarning, stacklevel=2)
             self.dropped_steps += dropped
             self._accumulator -= dropped * self.step_seconds
             steps = self.max_catch_up
+        else:
+            self._capped_calls = 0
         self.step(steps)
         self._accumulator = max(self._accumulator - steps * self.step_seconds, 0.0)
         self._alpha = min(self._accumulator / self.step_seconds, 1.0)

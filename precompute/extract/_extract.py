@@ -400,13 +400,14 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         found = calibration_blobs(objects)
     noise, tau, tau2 = state["noise"], state["tau"], state["tau2"]
     cal = [(b.area, b.bottom, b.radius) for blobs in found for b in blobs if not b.border]
+    cal_x = [b.centroid[0] for blobs in found for b in blobs if not b.border]
     del found, stack, noise_map
     cal = np.array(cal, np.float64).reshape(-1, 3)
     plane_evidence = f"--plane {plane}"
     if plane == "auto":
         from ._plane import choose_plane
 
-        choice = choose_plane(cal[:, 0], cal[:, 1], H)
+        choice = choose_plane(cal[:, 0], cal[:, 1], H, centre_x=cal_x, width=W)
         plane, plane_evidence = choice.plane, choice.message()
         if choice.level_horizon and horizon is None:
             # A floor seen from the side: a level camera, horizon at the centre

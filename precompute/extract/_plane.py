@@ -22,8 +22,12 @@ GROWTH = 0.12
 #: ... and the rank correlation of size with row that must come with it.
 CORRELATION = 0.3
 #: Lowest points whose interquartile range is below this share of the picture
-#: height lie on one line (a floor seen from the side).
+#: height lie on one line (a floor seen from the side) ...
 LINE_SPREAD = 0.04
+#: ... if the creatures range across the picture meanwhile (interquartile range
+#: of their centres above this share of its width): a creature resting in one
+#: place also keeps its lowest row.
+LINE_TRAVEL = 0.2
 #: Calibration blobs below this count: too little evidence, a side view.
 MIN_BLOBS = 8
 
@@ -40,8 +44,10 @@ class PlaneChoice:
         return f"--plane auto: {self.plane} ({self.evidence})"
 
 
-def choose_plane(area: np.ndarray, bottom: np.ndarray, height: int) -> PlaneChoice:
-    """Pick ``"ground"`` or ``"image"`` from calibration blobs' areas and lowest rows."""
+def choose_plane(area: np.ndarray, bottom: np.ndarray, height: int, centre_x=None,
+                 width: int | None = None) -> PlaneChoice:
+    """Pick ``"ground"`` or ``"image"`` from calibration blobs' areas, lowest rows
+    and (for the one-line case) horizontal centres in a ``width`` wide picture."""
     from scipy.stats import spearmanr, theilslopes
 
     area = np.asarray(area, np.float64)
@@ -51,7 +57,12 @@ def choose_plane(area: np.ndarray, bottom: np.ndarray, height: int) -> PlaneChoi
                                     f"unless you say --plane ground")
     size = np.sqrt(np.maximum(area, 1.0))
     q1, q3 = np.percentile(bottom, [25, 75])
-    if q3 - q1 < LINE_SPREAD * height and np.median(bottom) > 0.5 * height:
+    travel = 0.0
+    if centre_x is not None and width:
+        x1, x3 = np.percentile(np.asarray(centre_x, np.float64), [25, 75])
+        travel = (x3 - x1) / float(width)
+    if q3 - q1 < LINE_SPREAD * height and np.median(bottom) > 0.5 * height \
+            and travel > LINE_TRAVEL:
         return PlaneChoice("ground", f"the creatures' lowest points lie on one line, row "
                                      f"{np.median(bottom):.0f} of {height}: a floor seen "
                                      f"from the side", level_horizon=True)

@@ -130,10 +130,18 @@ def test_high_frame_rate_footage_plays_at_true_speed(tmp_path):
     assert world.dropped_steps == 0
 
 
-def test_a_stall_beyond_the_cap_warns_and_counts(bundle):
+def test_a_stall_beyond_the_cap_is_counted_and_a_lasting_one_warns(bundle):
     world = World(bundle)
     world.add(1)
-    with pytest.warns(RuntimeWarning, match="max_catch_up"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one hitch (a first frame's compile) is quiet
         world.advance(10.0)
     assert world.steps == world.max_catch_up
     assert world.dropped_steps >= 10 * bundle.fps - world.max_catch_up - 1
+    with pytest.warns(RuntimeWarning, match="max_catch_up"):
+        for _ in range(3):  # a simulation that cannot keep up: said once
+            world.advance(10.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        world.advance(10.0)
+    assert world.steps == 5 * world.max_catch_up

@@ -93,8 +93,7 @@ def test_fixed_step_accumulator_is_independent_of_display_rate(bundle):
     # A long stall runs at most max_catch_up steps, instead of snowballing.
     world = World(bundle)
     world.add(1)
-    with pytest.warns(RuntimeWarning, match="max_catch_up"):
-        world.advance(10.0)
+    world.advance(10.0)
     assert world.steps == world.max_catch_up
 
 

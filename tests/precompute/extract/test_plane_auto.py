@@ -32,8 +32,19 @@ def test_a_walker_seen_from_the_side_stands_on_a_floor_line():
     rng = np.random.default_rng(2)
     rows = 400 + rng.normal(0, 2, 150)
     area, bottom = _blobs(rows, np.full(150, 80.0), rng)
-    choice = choose_plane(area, bottom, 480)
+    x = rng.uniform(50, 590, 150)  # walking across the picture
+    choice = choose_plane(area, bottom, 480, centre_x=x, width=640)
     assert choice.plane == "ground" and choice.level_horizon
+
+
+def test_a_creature_resting_in_one_place_is_no_floor_line():
+    # Its lowest row barely moves because it does not move at all (the beetle of
+    # `vsprite synth floor`, seen from above, rests for most of the clip).
+    rng = np.random.default_rng(4)
+    rows = np.r_[np.full(100, 170.0), rng.uniform(40, 220, 50)] + rng.normal(0, 1, 150)
+    area, bottom = _blobs(rows, np.full(150, 30.0), rng)
+    x = np.r_[np.full(100, 200.0), rng.uniform(20, 300, 50)]
+    assert choose_plane(area, bottom, 240, centre_x=x, width=320).plane == "image"
 
 
 def test_too_little_evidence_is_a_side_view():

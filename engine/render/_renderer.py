@@ -73,9 +73,11 @@ MAX_PAGES_PER_DRAW = 15
 
 def billboard_fragment_shader(n_pages: int) -> str:
     """The billboard fragment shader for ``n_pages`` bound pages (see its comments)."""
-    lookup = "\n    ".join(
-        f"if (v_page == {p}) return texture(u_pages[{p}], uvw);"
-        for p in range(n_pages))
+    if n_pages == 1:  # no branch at all for the common one-page bundle
+        lookup = "return texture(u_pages[0], uvw);"
+    else:
+        lookup = "\n    ".join(f"if (v_page == {p}) return texture(u_pages[{p}], uvw);"
+                               for p in range(n_pages))
     src = load_shader("billboard.frag")
     return (src.replace("#define N_PAGES 1", f"#define N_PAGES {n_pages}")
                .replace("// PAGE_LOOKUP", lookup))

@@ -20,9 +20,7 @@ background. Everything is deterministic for a seed; the sensor noise of frame
 
 from __future__ import annotations
 
-import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -227,27 +225,16 @@ class FloorTruth:
 
     def save(self, path) -> Path:
         """Write atomically (compressed ``.npz``, no pickle, fixed timestamps)."""
-        from engine.io import atomic_output
+        from ._truth import write_truth_file
 
-        arrays = dict(self.arrays)
-        arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
-        with atomic_output(path) as tmp:
-            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-                for name in sorted(arrays):
-                    info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                    info.compress_type = zipfile.ZIP_DEFLATED
-                    with zf.open(info, "w", force_zip64=True) as f:
-                        np.lib.format.write_array(f, np.ascontiguousarray(arrays[name]),
-                                                  allow_pickle=False)
-        return Path(path)
+        return write_truth_file(path, self.arrays, self.meta)
 
 
 def load_floor_truth(path) -> FloorTruth:
     """Read the ``.truth.npz`` of :func:`write_floor`."""
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"].reshape(-1)[0]))
-        arrays = {name: z[name] for name in z.files if name != "meta"}
-    return FloorTruth(meta, arrays)
+    from ._truth import read_truth_file
+
+    return FloorTruth(*read_truth_file(path))
 
 
 def write_floor(path, frames: int = 300, seed: int = 1, size=(320, 240), fps: float = 30.0,

@@ -154,20 +154,8 @@ class FishtankTruth:
 
     def save(self, path) -> Path:
         """Write atomically to ``path`` (compressed ``.npz``, no pickle)."""
-        from engine.io import atomic_output
-
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
-        with atomic_output(path) as tmp:
-            # Fixed member timestamps: the same seed gives a byte-identical file.
-            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-                for name in sorted(arrays):
-                    info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                    info.compress_type = zipfile.ZIP_DEFLATED
-                    with zf.open(info, "w", force_zip64=True) as f:
-                        np.lib.format.write_array(f, np.ascontiguousarray(arrays[name]),
-                                                  allow_pickle=False)
-        return Path(path)
+        return write_truth_file(path, {name: getattr(self, name) for name in _ARRAYS},
+                                self.meta)
 
 
 _ARRAYS = ("centroid", "area", "depth", "position", "velocity_world", "velocity_image",
@@ -177,7 +165,33 @@ _ARRAYS = ("centroid", "area", "depth", "position", "velocity_world", "velocity_
 
 def load_truth(path) -> FishtankTruth:
     """Read a ``.truth.npz`` written by the generator."""
+    meta, arrays = read_truth_file(path)
+    return FishtankTruth(meta, {name: arrays[name] for name in _ARRAYS})
+
+
+def write_truth_file(path, arrays: dict, meta: dict) -> Path:
+    """Write ``arrays`` and ``meta`` atomically as a compressed ``.npz`` (no pickle).
+
+    Fixed member timestamps: the same seed gives a byte-identical file.
+    """
+    from engine.io import atomic_output
+
+    arrays = dict(arrays)
+    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    with atomic_output(path) as tmp:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            for name in sorted(arrays):
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                with zf.open(info, "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.ascontiguousarray(arrays[name]),
+                                              allow_pickle=False)
+    return Path(path)
+
+
+def read_truth_file(path) -> tuple[dict, dict]:
+    """``(meta, arrays)`` of a file from :func:`write_truth_file`."""
     with np.load(path, allow_pickle=False) as z:
         meta = json.loads(str(z["meta"].reshape(-1)[0]))
-        arrays = {name: z[name] for name in _ARRAYS}
-    return FishtankTruth(meta, arrays)
+        arrays = {name: z[name] for name in z.files if name != "meta"}
+    return meta, arrays

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import VspriteError
-from ..render import Camera, ImageLayer, footage_camera, frame_box, occluders_from_mask, plate_camera
+from ..render import (Camera, ImageLayer, footage_camera, frame_box, mask_pixels,
+                      occluders_from_mask, plate_camera)
 
 #: Background colour of tanks that have no plate (dark water).
 WATER = (0.09, 0.12, 0.16)
@@ -28,14 +29,8 @@ def foreground_for(bundle, mask) -> list:
     camera = bundle.meta.get("camera")
     if bundle.meta.get("plane") == "ground" and camera is not None:
         return occluders_from_mask(mask, plate, camera)
-    mask = np.asarray(mask)
-    if mask.ndim == 3:
-        mask = mask[..., -1] if mask.shape[2] in (2, 4) else mask.max(axis=2)
-    if mask.shape != plate.shape[:2]:
-        raise VspriteError(f"the foreground mask is {mask.shape[1]}x{mask.shape[0]}, but the "
-                           f"plate is {plate.shape[1]}x{plate.shape[0]}")
-    alpha = np.where(mask >= 128 if mask.dtype == np.uint8 else mask.astype(bool), 255, 0)
-    return [ImageLayer(np.dstack([plate, alpha.astype(np.uint8)]), fit="cover")]
+    alpha = np.where(mask_pixels(mask, plate.shape[:2]), 255, 0).astype(np.uint8)
+    return [ImageLayer(np.dstack([plate, alpha]), fit="cover")]
 
 
 def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
@@ -61,7 +56,7 @@ def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
     camera = world.bundle.meta.get("camera")
     frame = world.bundle.meta.get("frame_size")
     if world.plane == "ground" and camera is not None and frame:
-        return footage_camera(camera, frame, size, far_depth=4.0 * max(1.0, float(
-            np.abs(np.asarray(world.bounds[0][2])) / float(camera["focal_px"]))))
+        farthest = -float(world.bounds[0][2]) / float(camera["focal_px"])  # in focal lengths
+        return footage_camera(camera, frame, size, far_depth=max(50.0, 2.0 * farthest))
     direction = (0.0, 0.0, 1.0) if world.plane == "image" else (0.0, 1.6, 1.0)
     return frame_box(lo, hi, size=size, fov_y=fov_y, direction=direction)

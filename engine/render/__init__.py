@@ -32,12 +32,13 @@ objects), sprites (back to front), foreground, text.
 from ._atlas import TileAtlas
 from ._camera import Camera, footage_camera, frame_box, plate_camera
 from ._layers import ImageLayer, Shadows, TextOverlay, premultiply
-from ._occluders import occluders_from_mask
+from ._occluders import mask_pixels, occluders_from_mask
 from ._renderer import (INSTANCE_DTYPE, Renderer, create_headless_context, load_shader,
                         read_framebuffer)
 
 __all__ = [
-    "Renderer", "Camera", "frame_box", "plate_camera", "footage_camera", "occluders_from_mask", "ImageLayer", "Shadows", "TextOverlay", "TileAtlas",
+    "Renderer", "Camera", "frame_box", "plate_camera", "footage_camera",
+    "occluders_from_mask", "mask_pixels", "ImageLayer", "Shadows", "TextOverlay", "TileAtlas",
     "create_headless_context", "read_framebuffer", "premultiply", "load_shader",
     "INSTANCE_DTYPE",
 ]

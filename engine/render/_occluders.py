@@ -20,6 +20,18 @@ from ._layers import ImageLayer
 MIN_PART_PIXELS = 12
 
 
+def mask_pixels(mask, shape) -> np.ndarray:
+    """A foreground mask as ``(H, W)`` bool: a grey or RGB image's white (>= 128), an
+    RGBA or grey-alpha image's alpha, or a bool array; it must be ``shape``."""
+    mask = np.asarray(mask)
+    if mask.ndim == 3:
+        mask = mask[..., -1] if mask.shape[2] in (2, 4) else mask.max(axis=2)
+    if mask.shape != tuple(shape):
+        raise VspriteError(f"the foreground mask is {mask.shape[1]}x{mask.shape[0]}, but the "
+                           f"footage is {shape[1]}x{shape[0]}")
+    return mask >= 128 if mask.dtype == np.uint8 else mask.astype(bool)
+
+
 def occluders_from_mask(mask, plate, camera: dict) -> list[ImageLayer]:
     """World-space foreground layers for the parts of ``mask``.
 
@@ -35,14 +47,8 @@ def occluders_from_mask(mask, plate, camera: dict) -> list[ImageLayer]:
     """
     from scipy import ndimage
 
-    mask = np.asarray(mask)
-    if mask.ndim == 3:
-        mask = mask[..., -1] if mask.shape[2] in (2, 4) else mask.max(axis=2)
     plate = np.asarray(plate)
-    if mask.shape != plate.shape[:2]:
-        raise VspriteError(f"the foreground mask is {mask.shape[1]}x{mask.shape[0]}, but the "
-                           f"footage is {plate.shape[1]}x{plate.shape[0]}")
-    solid = mask >= 128 if mask.dtype == np.uint8 else mask.astype(bool)
+    solid = mask_pixels(mask, plate.shape[:2])
     focal, height = float(camera["focal_px"]), float(camera["height"])
     horizon = float(camera["horizon_row"])
     cx = float(camera.get("centre", ((plate.shape[1] - 1) / 2.0,))[0])

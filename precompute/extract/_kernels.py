@@ -22,6 +22,18 @@ from ._morphology import square as _square
 
 
 @njit(cache=True, nogil=True)
+def _median_bin(hist, n):
+    """The bin holding the median of ``n > 0`` samples counted in ``hist``."""
+    half = (n + 1) // 2
+    acc = 0
+    for k in range(hist.shape[0]):
+        acc += hist[k]
+        if acc >= half:
+            return k
+    return hist.shape[0] - 1
+
+
+@njit(cache=True, nogil=True)
 def lighting_gain(frame, plate_luma, step, lo, hi):
     """Median ratio of frame to plate brightness on a sparse grid.
 
@@ -50,13 +62,7 @@ def lighting_gain(frame, plate_luma, step, lo, hi):
             n += 1
     if n == 0:
         return 1.0
-    half = (n + 1) // 2
-    acc = 0
-    for k in range(bins):
-        acc += hist[k]
-        if acc >= half:
-            return lo + (k + 0.5) * width
-    return 1.0
+    return lo + (_median_bin(hist, n) + 0.5) * width
 
 
 @njit(cache=True, nogil=True)
@@ -613,10 +619,4 @@ def frame_noise(frame, background, gain, step, stride):
             n += 1
     if n == 0:
         return 0.0
-    half = (n + 1) // 2
-    acc = 0
-    for k in range(bins):
-        acc += hist[k]
-        if acc >= half:
-            return (k + 0.5) / 4.0
-    return 64.0
+    return (_median_bin(hist, n) + 0.5) / 4.0

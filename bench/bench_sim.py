@@ -12,13 +12,18 @@ Two numbers per size: the wall-clock time of a step on all threads, and the CPU
 time of the same steps on one thread (the thread's own clock, which other
 processes on the machine disturb far less). ``--phases`` splits the one-thread
 time into the grid (counting sort and strips), the flocking goals and the step
-proper. ``--baseline REV`` times the simulation as committed at git revision
-``REV`` (e.g. ``HEAD``) in the same run, alternating step by step with the
-working tree's, and prints the ratios.
+proper. ``--baseline REV`` times the engine as committed at git revision ``REV``
+(e.g. ``HEAD``), or as it is in another checkout (a folder, e.g. from ``git
+worktree add /tmp/old HEAD``), in the same run, and prints the ratios: each side
+runs in a subprocess of its own (importing one engine; two copies of the
+simulation in one process measured a copy of the very same code 5x slower
+than the original), the two taking turns for ``--rounds`` rounds per size, and
+each number is the median over the rounds.
 
     python bench/bench_sim.py                      # 1,000 / 10,000 / 100,000 sprites
     python bench/bench_sim.py --sizes 1000 --steps 50
     python bench/bench_sim.py --sizes 100000 --baseline HEAD --phases
+    python bench/bench_sim.py --sizes 100000 --controller scripted --baseline /tmp/old
     python bench/bench_sim.py --bundle assets/fish.vsb
 
 Without ``--bundle`` it uses the default bundle when one is installed, and
@@ -28,8 +33,9 @@ otherwise a synthetic bundle from the simulation tests' helper.
 from __future__ import annotations
 
 import argparse
-import importlib
+import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -54,30 +60,54 @@ def _bundle(path):
     return make_bundle(Path(tempfile.mkdtemp()) / "synthetic.vsb")
 
 
-def _baseline_module(rev):
-    """``engine.sim`` as committed at git revision ``rev``, importable as
-    ``sim_baseline`` (its relative imports of the rest of the engine point at
-    the working tree's)."""
-    folder = Path(tempfile.mkdtemp()) / "sim_baseline"
-    folder.mkdir()
-    listing = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", rev,
-                              "engine/sim/"], capture_output=True, text=True, check=True)
-    for path in listing.stdout.split():
-        if not path.endswith(".py"):
-            continue
-        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{path}"],
-                              capture_output=True, text=True, check=True).stdout
-        text = text.replace("from ..", "from engine.")
-        (folder / Path(path).name).write_text(text)
-    sys.path.insert(0, str(folder.parent))
-    return importlib.import_module("sim_baseline")
+def _baseline_checkout(rev):
+    """A folder holding the ``engine`` package of the baseline: ``rev`` itself if
+    it is a checkout (a folder with ``engine/``), else the package as committed
+    at git revision ``rev``, extracted into a folder named after the commit (so
+    that numba's cache of its kernels survives from one run to the next)."""
+    folder = Path(rev)
+    if (folder / "engine" / "__init__.py").exists():
+        return folder.resolve()
+    try:
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", rev],
+                                capture_output=True, text=True, check=True).stdout.strip()
+    except subprocess.CalledProcessError:
+        raise SystemExit(f"bench_sim: {rev!r} is neither a checkout folder nor a git "
+                         "revision") from None
+    folder = Path(tempfile.gettempdir()) / f"vsprite-bench-baseline-{commit[:12]}"
+    if not (folder / "engine" / "__init__.py").exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "engine"],
+                                 capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
 
 
-def _world(sim, bundle, n, neighbours, controller, every, seed):
+def _run_in(checkout, args, n):
+    """``bench`` of ``n`` sprites in a subprocess that imports ``engine`` from
+    ``checkout``; returns its result."""
+    env = dict(os.environ, PYTHONPATH=str(checkout))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--sizes", str(n),
+           "--steps", str(args.steps), "--neighbours", str(args.neighbours),
+           "--controller", args.controller, "--warmup", str(args.warmup),
+           "--bundle", str(args.bundle_path)]
+    if args.every is not None:
+        cmd += ["--every", str(args.every)]
+    if args.own_tables:
+        cmd += ["--own-tables"]
+    proc = subprocess.run(cmd, cwd=str(checkout), env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"bench_sim: the run in {checkout} failed:\n{proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _world(sim, bundle, n, neighbours, controller, every, seed, own_tables=False):
     body = bundle.tile_size / bundle.tile_scale
     radius = sim.FlockSettings.for_size(body).neighbour_radius
     half = math.sqrt(n * math.pi * radius ** 2 / neighbours) / 2
-    world = sim.World(bundle, bounds=((-half, -half, -half), (half, half, half)), seed=seed)
+    extra = {"max_direction_gap": None} if own_tables else {}
+    world = sim.World(bundle, bounds=((-half, -half, -half), (half, half, half)), seed=seed,
+                      **extra)
     if every is not None:
         world.set_flocking(every=every)
     world.add(n, controller=controller)
@@ -103,43 +133,30 @@ def _timed(worlds, steps, clock):
 def _phases(world, reps=20):
     """One-thread CPU ms of the grid, the flocking goals and the step proper
     (the kernels of the working tree, called one by one on the world's state)."""
-    from engine.sim import _kernels as K
+    from engine.sim import _drivers, _flocking, _grid, _step
+    from engine.sim import _contract as C
 
     world.step(1)  # grid sized for the present sprites
     n = len(world)
     p = world._params
-    (pos, prev, sprite, goal, mode, role, blend, sector, rng, heading, scale,
-     script_goal, clamps, trim, flock_goal, flock_phase) = world._state
-    (cell_start, cell_of, items, grid_data, grid_flags, todo, strip_start, strip_data,
-     sprite_flags) = world._grid
-    counts = np.empty((1, int(p[K.P_GRID_GU]) * int(p[K.P_GRID_GV])), np.int32)
-    scratch = np.empty(K._scratch_size(world._tables[1]))
-    use_grid = p[K.P_USE_GRID] > 0
+    state, tables, grid, memory = world._state, world._tables, world._grid, world._memory
+    counts = np.empty((1, int(p[C.P_GRID_GU]) * int(p[C.P_GRID_GV])), np.int32)
+    scratch = np.empty(_drivers.scratch_size(tables.edge_offsets))
+    use_grid = p[C.P_USE_GRID] > 0
 
-    def grid():
-        if not use_grid:
-            return
-        K.grid_count(0, n, pos, role, mode, flock_phase, p, cell_of, sprite_flags, counts[0])
-        K.grid_offsets(counts, cell_start)
-        K.grid_scatter(0, n, cell_of, counts[0], items)
-        K.grid_gather(0, n, pos, heading, sprite_flags, p, items, grid_data, grid_flags)
-        if p[K.P_HAS_PRED] == 0:
-            K.strip_bases(cell_start, p, strip_start)
-            K.strip_build(0, strip_start.shape[0], cell_start, grid_data, p, strip_start,
-                          strip_data)
+    def build():
+        if use_grid:
+            _grid.build_grid_serial(n, p, state, grid, counts)
 
     def flock():
         if use_grid:
-            K.flock_range(0, n, world.steps, p, cell_start, items, grid_data, grid_flags,
-                          todo, strip_start, strip_data, flock_goal)
+            _flocking.flock_range(0, n, world.steps, p, grid, state.flock_goal)
 
     def step():
-        K.step_range(0, n, p, pos, prev, sprite, goal, mode, blend, sector, rng, heading,
-                     scale, script_goal, clamps, trim, *world._tables, world._obstacles,
-                     flock_goal, scratch)
+        _step.step_range(0, n, world.steps, p, state, tables, world._obstacles, scratch, memory)
 
     out = {}
-    for name, f in (("grid", grid), ("flock", flock), ("step", step)):
+    for name, f in (("grid", build), ("flock", flock), ("step", step)):
         f()
         times = []
         for _ in range(reps):
@@ -151,17 +168,18 @@ def _phases(world, reps=20):
 
 
 def bench(bundle, n, steps, neighbours, controller, warmup=100, every=None, seed=0,
-          baseline=None, phases=False):
+          phases=False, own_tables=False):
     """Time ``steps`` single steps of ``n`` sprites; see the module docstring."""
     import numba
     from scipy.spatial import cKDTree
 
     import engine.sim as current
 
-    sims = [current] + ([baseline] if baseline is not None else [])
+    sims = [current]
     worlds, firsts = [], []
     for sim in sims:
-        world, radius = _world(sim, bundle, n, neighbours, controller, every, seed)
+        world, radius = _world(sim, bundle, n, neighbours, controller, every, seed,
+                               own_tables)
         t0 = time.perf_counter()
         world.step(1)  # compiles (or loads the cache) and warms up
         firsts.append(time.perf_counter() - t0)
@@ -183,8 +201,6 @@ def bench(bundle, n, steps, neighbours, controller, warmup=100, every=None, seed
     result = {"n": n, "median_ms": wall[0], "min_ms": wall_min[0], "serial_ms": serial[0],
               "first_s": firsts[0], "threads": numba.get_num_threads(),
               "mates": float(np.mean(mates)), "clamps": world.stats["clamps"]}
-    if baseline is not None:
-        result.update(base_median_ms=wall[1], base_serial_ms=serial[1])
     if phases:
         result["phases"] = _phases(world)
     return result
@@ -202,13 +218,32 @@ def main(argv=None):
     parser.add_argument("--every", type=int, default=None,
                         help="flocking goal period in steps (default: FlockSettings.every)")
     parser.add_argument("--baseline", default=None, metavar="REV",
-                        help="also time engine/sim as committed at git revision REV")
+                        help="also time engine/sim as committed at git revision REV, or as "
+                             "it is in the checkout folder REV")
     parser.add_argument("--phases", action="store_true",
                         help="split the one-thread time into grid, flocking and step")
+    parser.add_argument("--own-tables", action="store_true",
+                        help="steer on the bundle's own tables alone (no solved in-between "
+                             "ones): the same walks on both sides of a --baseline whose "
+                             "in-between tables differ")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="with --baseline: turns each side takes per size")
     parser.add_argument("--bundle", default=None)
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     bundle = _bundle(args.bundle)
-    baseline = _baseline_module(args.baseline) if args.baseline else None
+    if args.json:  # one side of a --baseline comparison
+        for n in args.sizes:
+            r = bench(bundle, n, args.steps, args.neighbours, args.controller, args.warmup,
+                      args.every, own_tables=args.own_tables)
+            print(json.dumps(r))
+        return
+    baseline = _baseline_checkout(args.baseline) if args.baseline else None
+    if baseline is not None:
+        if bundle.path is None:
+            raise SystemExit("bench_sim: --baseline needs a bundle file")
+        args.bundle_path = Path(bundle.path).resolve()
+        print(f"baseline: the engine in {baseline}")
     print(f"bundle: {bundle!r}; controller: {args.controller}")
     header = (f"{'sprites':>9} {'ms/step':>9} {'min ms':>8} {'1-thread CPU ms':>16} "
               f"{'speed-up':>9} {'threads':>8} {'flockmates':>11} {'first call s':>13}")
@@ -216,8 +251,25 @@ def main(argv=None):
         header += f" {'base ms/step':>13} {'base CPU ms':>12} {'ratio wall':>11} {'ratio CPU':>10}"
     print(header)
     for n in args.sizes:
-        r = bench(bundle, n, args.steps, args.neighbours, args.controller, args.warmup,
-                  args.every, baseline=baseline, phases=args.phases)
+        if baseline is None:
+            r = bench(bundle, n, args.steps, args.neighbours, args.controller, args.warmup,
+                      args.every, phases=args.phases, own_tables=args.own_tables)
+        else:
+            now, base = [], []
+            for _ in range(max(args.rounds, 1)):
+                now.append(_run_in(ROOT, args, n))
+                base.append(_run_in(baseline, args, n))
+            r = {key: float(np.median([x[key] for x in now])) for key in
+                 ("median_ms", "min_ms", "serial_ms", "first_s", "mates")}
+            r.update(n=n, threads=now[0]["threads"], clamps=now[-1]["clamps"],
+                     base_median_ms=float(np.median([x["median_ms"] for x in base])),
+                     base_serial_ms=float(np.median([x["serial_ms"] for x in base])))
+            if args.phases:
+                import engine.sim as current
+
+                world = _world(current, bundle, n, args.neighbours, args.controller,
+                               args.every, 0, args.own_tables)[0]
+                r["phases"] = _phases(world)
         line = (f"{r['n']:>9,} {r['median_ms']:>9.3f} {r['min_ms']:>8.3f} "
                 f"{r['serial_ms']:>16.3f} {r['serial_ms'] / r['median_ms']:>9.2f} "
                 f"{r['threads']:>8} {r['mates']:>11.1f} {r['first_s']:>13.2f}")

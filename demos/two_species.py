@@ -1,12 +1,14 @@
 """Two species in one tank: a school of fish and a few big ones of another bundle,
-drawn by one renderer in one depth-sorted pass.
+in one World, drawn by one renderer in one depth-sorted pass.
 
     python demos/two_species.py [--fish FISH.vsb] [--other OTHER.vsb] [--count 40]
 
-Each bundle has its own World (its own graph, tables and walls); the renderer
-takes both bundles and a per-sprite ``bundle_index``, so a fish swimming behind
-a big one is hidden by it, whichever bundle it comes from. Without ``--other``
-the second species is a stand-in: the shipped fish, tinted red. Esc quits.
+The World holds both bundles: each sprite plays its own bundle's graph
+(``world.bundle_index`` says whose), the school flocks with its own kind only
+(``species="apart"``) while keeping clear of the big ones, and the renderer
+takes the same bundles and indices, so a fish swimming behind a big one is
+hidden by it, whichever bundle it comes from. Without ``--other`` the second
+species is a stand-in: the shipped fish, tinted red. Esc quits.
 """
 
 import argparse
@@ -37,28 +39,26 @@ def main():
 
     fish = engine.load_bundle(args.fish)
     other = engine.load_bundle(args.other) if args.other else tinted(fish)
-    school = engine.World(fish, seed=1)
-    school.add(args.count, controller="flock", scale=0.5)
-    school.set_flocking(engine.app.school_settings(school.body_size * 0.5))
-    big = engine.World(other, bounds=school.bounds, seed=2)  # one tank for both
-    big.add(3, controller="free", scale=1.5)
+    world = engine.World([fish, other], seed=1)
+    world.add(args.count, controller="flock", scale=0.5)
+    world.add(3, controller="free", scale=1.5, bundle=other)
+    world.set_flocking(engine.app.school_settings(world.body_size * 0.5), species="apart")
 
     with engine.Window(title="vsprite: two species") as window:
-        renderer = engine.Renderer(window.ctx, [fish, other], size=None,
+        renderer = engine.Renderer(window.ctx, world.bundles, size=None,
                                    background=engine.background_for(fish))
         window.on_key(lambda key, action, mods: window.request_close()
                       if action == "press" and key == "escape" else None)
 
+        counts = np.bincount(world.bundle_index, minlength=2)
+
         def frame(dt):
             size = window.framebuffer_size
-            a, b = school.advance(dt), big.advance(dt)
-            positions = np.concatenate([school.draw_positions(a), big.draw_positions(b)])
-            renderer.render(engine.camera_for(school, size), positions,
-                            np.concatenate([school.sprite, big.sprite]),
-                            scale=np.concatenate([school.scale, big.scale]),
-                            bundle_index=np.repeat([0, 1], [school.n, big.n]),
+            alpha = world.advance(dt)
+            renderer.render(engine.camera_for(world, size), world.draw_positions(alpha),
+                            world.sprite, scale=world.scale, bundle_index=world.bundle_index,
                             target=window.framebuffer, size=size,
-                            text=f"{window.fps:.0f} fps   {school.n} + {big.n} fish")
+                            text=f"{window.fps:.0f} fps   {counts[0]} + {counts[1]} fish")
 
         window.run(frame, max_frames=args.frames)
 

@@ -54,7 +54,7 @@ class SynthClip:
         (Path, Path)
             The video and the ``.truth.npz`` file.
         """
-        from tqdm import tqdm
+        from engine.io import progress as tqdm
 
         from engine.io import atomic_output, check_output_path, open_video_writer
 

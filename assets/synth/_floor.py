@@ -243,7 +243,7 @@ def write_floor(path, frames: int = 300, seed: int = 1, size=(320, 240), fps: fl
 
     Returns ``(video path, truth path)``.
     """
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     from engine.io import check_output_path, open_video_writer
 

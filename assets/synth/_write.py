@@ -27,7 +27,7 @@ def write_fishtank(path, frames: int = 1800, seed: int = 1, fish: int = 1, size=
     (Path, Path)
         The video and the truth file.
     """
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     from engine.io import check_output_path, open_video_writer
 

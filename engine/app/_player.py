@@ -55,16 +55,18 @@ def school_scale(world: World, count: int, coverage: float = 0.6) -> float:
 
 
 class Player:
-    """A tank of sprites of one bundle, under one controller.
+    """A tank of sprites of one or several bundles, under one controller.
 
     Parameters
     ----------
-    bundle : Bundle
-        The sprites.
+    bundle : Bundle or list of Bundle
+        The sprites: one species, or several sharing the tank (the first one's
+        background, camera and frame rate set the scene).
     control : {"mouse", "keyboard", "flock"}
         Who steers: the pointer, the arrow keys / WASD, or Reynolds flocking.
-    count : int, optional
-        Number of sprites; default 1, or 200 for ``"flock"``.
+    count : int or list of int, optional
+        Number of sprites, per bundle for several; default 1, or 200 for
+        ``"flock"``, for each bundle not given a count.
     size : (int, int)
         Viewport size in pixels.
     seed : int
@@ -84,23 +86,26 @@ class Player:
 
     def __init__(self, bundle, control: str = "mouse", count: int | None = None,
                  size=(1280, 720), seed: int = 0, temperature: float = 0.0,
-                 shadows: bool = False, scale: float | str = 1.0, foreground=None):
+                 shadows: bool = False, scale: float | str = 1.0, foreground=None,
+                 identity: str | None = None):
         if control not in CONTROLS:
             raise VspriteError(f"unknown control {control!r} (choose from {', '.join(CONTROLS)})")
-        count = (200 if control == "flock" else 1) if count is None else int(count)
-        if count < 1:
-            raise VspriteError(f"--count must be at least 1, got {count}")
-        self.bundle = bundle
+        bundles = list(bundle) if isinstance(bundle, (list, tuple)) else [bundle]
+        counts = _counts(count, len(bundles), 200 if control == "flock" else 1)
+        #: The first bundle: its background, camera and frame rate set the scene.
+        self.bundle = bundles[0]
         self.size = (int(size[0]), int(size[1]))
-        self.world = World(bundle, seed=seed, temperature=temperature)
+        self.world = World(bundles, seed=seed, temperature=temperature,
+                           **({} if identity is None else {"identity": identity}))
         if scale == "fit":
-            scale = school_scale(self.world, count)
+            scale = school_scale(self.world, sum(counts))
         scale = float(scale)
         if not (math.isfinite(scale) and scale > 0):
             raise VspriteError(f"scale must be finite and > 0, got {scale!r}")
         #: Creature size relative to the footage (1: true size).
         self.scale = scale
-        self.world.add(count, controller=control, scale=scale)
+        for species, n in enumerate(counts):
+            self.world.add(n, controller=control, scale=scale, bundle=species)
         self.world.set_flocking(school_settings(self.world.body_size * scale))
         self.control = control
         self.shadows = bool(shadows) or self.world.plane == "ground"
@@ -108,6 +113,9 @@ class Player:
         self._pointer = None
         self.camera = self.make_camera(self.size)
         self.foreground_mask = foreground
+        #: Draw the readout (fps, sprites, controller) over the picture:
+        #: ``vsprite play --hud`` (default), ``vsprite render --hud`` (off by default).
+        self.hud = True
         if foreground is not None:
             foreground_for(bundle, foreground)  # checked now, not when drawing starts
 
@@ -121,8 +129,9 @@ class Player:
         shadows = float(self.world.bounds[0][1]) if self.shadows else None
         foreground = (None if self.foreground_mask is None
                       else foreground_for(self.bundle, self.foreground_mask))
-        return Renderer(ctx, self.bundle, size=size, background=background_for(self.bundle),
-                        shadows=shadows, foreground=foreground)
+        return Renderer(ctx, list(self.world.bundles), size=size,
+                        background=background_for(self.bundle), shadows=shadows,
+                        foreground=foreground)
 
     def resize(self, size) -> None:
         self.size = (int(size[0]), int(size[1]))
@@ -224,7 +233,8 @@ class Player:
                 self.apply_scripted_input(t)
                 alpha = self.world.advance(1.0 / fps)
                 renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
-                                scale=self.world.scale, text=self.readout(fps))
+                                scale=self.world.scale, bundle_index=self.world.bundle_index,
+                                text=self.readout(fps) if self.hud else None)
                 frame = renderer.read_pixels()
                 if i == 0:  # one simulation step done, one frame drawn
                     _report_first_frame()
@@ -255,12 +265,13 @@ class Player:
         """Run interactively in ``window`` until it closes (or ``max_frames``).
 
         Esc quits, Space pauses, F12 saves ``vsprite-screenshot-NNN.png`` into
-        ``screenshot_dir``, C cycles the controller. Returns the frames drawn.
+        ``screenshot_dir`` (its full path is printed on stdout and shown in the
+        readout for a few seconds), C cycles the controller. Returns the frames drawn.
         """
         from PIL import Image
 
         renderer = self.make_renderer(window.ctx)
-        state = {"paused": False, "shot": False}
+        state = {"paused": False, "shot": False, "saved": None, "saved_until": 0.0}
         first = [True]
 
         def on_key(key, action, _mods):
@@ -284,22 +295,42 @@ class Player:
                 self.apply_window_input(window.pressed_keys, window.pointer)
                 alpha = self.world.advance(0.0 if state["paused"] else dt)
                 text = self.readout(window.fps) + ("   [paused]" if state["paused"] else "")
+                if state["saved"] and time.monotonic() < state["saved_until"]:
+                    text += f"   saved {state['saved']}"
+                if not self.hud:
+                    text = None
                 renderer.render(self.camera, self.world.draw_positions(alpha), self.world.sprite,
-                                scale=self.world.scale, target=window.framebuffer, size=size,
-                                text=text)
+                                scale=self.world.scale, bundle_index=self.world.bundle_index,
+                                target=window.framebuffer, size=size, text=text)
                 if first[0] and self.world.steps > 0:  # first frame after a simulation step
                     first[0] = False
                     window.ctx.finish()
                     _report_first_frame()
                 if state["shot"]:
                     state["shot"] = False
-                    path = _next_free(Path(screenshot_dir), "vsprite-screenshot-{:03d}.png")
+                    path = _next_free(Path(screenshot_dir).absolute(),
+                                      "vsprite-screenshot-{:03d}.png")
                     Image.fromarray(window.read_pixels()).save(path)
-                    print(f"saved {path}")
+                    print(f"saved {path}", flush=True)
+                    state["saved"], state["saved_until"] = path, time.monotonic() + 4.0
 
             return window.run(frame, max_frames=max_frames)
         finally:
             renderer.release()
+
+
+def _counts(count, bundles: int, default: int) -> list[int]:
+    """Sprites per bundle: ``count`` (an int, or one per bundle, the missing ones
+    ``default``), each at least 1."""
+    given = [] if count is None else list(count) if isinstance(count, (list, tuple)) else [count]
+    if len(given) > bundles:
+        raise VspriteError(f"{len(given)} counts for {bundles} bundle"
+                           f"{'s' if bundles > 1 else ''}: give at most one --count per bundle")
+    counts = [int(c) for c in given] + [default] * (bundles - len(given))
+    for c in counts:
+        if c < 1:
+            raise VspriteError(f"--count must be at least 1, got {c}")
+    return counts
 
 
 def _report_first_frame() -> None:

@@ -132,6 +132,20 @@ def _check_levels(meta, arrays, dims):
     return None
 
 
+def _check_individual(meta, arrays, dims):
+    """Individual ids are -1 (unknown) or at most N - 1 (no more creatures than
+    sprites); a reader may index per-individual tables by them."""
+    ind = arrays.get("individual")
+    if ind is None or ind.size == 0:
+        return None
+    lo, hi = int(ind.min()), int(ind.max())
+    n = dims.get("N", ind.shape[0])
+    if lo < -1 or hi >= n:
+        return (f"array 'individual' holds id {lo if lo < -1 else hi}, outside -1..{n - 1} "
+                f"(-1 = unknown)")
+    return None
+
+
 _EDGES = {
     "edge_offsets": ArraySpec("<i8", ("N1",), nonnegative=True,
                               doc="CSR row offsets: out-edges of sprite i are "
@@ -174,10 +188,13 @@ BUNDLE_SCHEMA = Schema(
                                 doc="free-play value V[j] = min_k F[j->k]"),
         "background": ArraySpec("|u1", ("H", "W", 3), required=False,
                                 doc="background plate of the footage, RGB"),
+        "individual": ArraySpec("<i4", ("N",), required=False,
+                                doc="the individual (creature) each sprite shows, "
+                                    "0..N-1; -1 unknown"),
     },
     dims={"N": (1, 2 ** 31 - 2), "D": (1, 360), "T": (1, MAX_TILE),
           "H": (1, MAX_PICTURE_SIDE), "W": (1, MAX_PICTURE_SIDE)},
-    checks=(_check_csr, _check_levels, check_tile, _check_tile_bounds),
+    checks=(_check_csr, _check_levels, check_tile, _check_tile_bounds, _check_individual),
 )
 
 #: Playback modes of a video texture (``meta["mode"]``, the default of the engine's player).

@@ -31,12 +31,28 @@ def build_parser(prog: str, description: str, modules) -> argparse.ArgumentParse
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(title="commands", metavar="COMMAND")
     add_commands(sub, modules)
+    # One set of conventions for all: every subcommand gets --version and -q here,
+    # so a new one cannot miss them (tests/engine/cli/test_conventions.py checks).
+    from ._conventions import VersionAction, add_common_options, command_parsers
+
+    parser.add_argument("--version", action=VersionAction)
+    for name, command in command_parsers(parser):
+        add_common_options(command)
+        command.set_defaults(command_name=name)
     return parser
 
 
 def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
     try:
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:
+            # argparse reports these from the top parser ("vsprite: error:"); every
+            # other option error names the subcommand, so this one does too.
+            from ._conventions import command_parsers
+
+            commands = dict(command_parsers(parser))
+            owner = commands.get(getattr(args, "command_name", None), parser)
+            owner.error(f"unrecognized arguments: {' '.join(extras)}")
     except KeyboardInterrupt:  # e.g. while a sub-parser's defaults import numpy
         print_interrupted(prog, "nothing was written")
         return EXIT_INTERRUPTED
@@ -47,7 +63,12 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
     if func is None:
         parser.print_help()
         return 0
-    return run_command(func, args, prog=prog)
+    from ._conventions import apply_common_options
+
+    apply_common_options(args)
+    # Errors of the run read like argparse's: "vsprite make: error: ...".
+    name = getattr(args, "command_name", None)
+    return run_command(func, args, prog=f"{prog} {name}" if name else prog)
 
 
 def main(argv=None) -> int:

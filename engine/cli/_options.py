@@ -12,19 +12,27 @@ def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> 
     """The bundle and the demo tank: what to play, who steers, how many."""
     from ..app._player import CONTROLS  # noqa: PLC0415  (cheap: no GL is touched)
 
-    parser.add_argument("bundle", nargs="?", default=None,
-                        help="a .vsb sprite bundle (default, or 'default': the fish that ships "
-                             "with vsprite)")
+    parser.add_argument("bundle", nargs="*", default=[], metavar="BUNDLE",
+                        help="one or more .vsb sprite bundles sharing the tank (default, or "
+                             "'default': the fish that ships with vsprite); the first sets "
+                             "the background, camera and frame rate")
     parser.add_argument("--control", choices=CONTROLS, default=default_control,
                         help=f"who steers the creatures (default: {default_control})")
-    parser.add_argument("--count", type=creature_count, default=None,
-                        help="number of creatures (default: 1, or 200 with --control flock)")
+    parser.add_argument("--count", type=creature_count, action="append", default=None,
+                        help="number of creatures; once per bundle, in order, for several "
+                             "(default: 1, or 200 with --control flock)")
     parser.add_argument("--size", type=picture_size, default=(1280, 720), metavar="WxH",
                         help="picture size in pixels (default: 1280x720)")
     parser.add_argument("--seed", type=seed, default=0, help="random seed (default: 0)")
     parser.add_argument("--temperature", type=bounded(0, 100), default=0.0,
                         help="variety of frame choices: 0 always takes the cheapest "
                              "transition, ~0.3 adds variety (default: 0)")
+    parser.add_argument("--identity", choices=("free", "similar", "character"),
+                        default="similar",
+                        help="on footage of several creatures: 'free' lets a creature "
+                             "become another, 'similar' only a look-alike, 'character' "
+                             "keeps each one itself where its footage covers every "
+                             "direction (default: similar)")
     parser.add_argument("--scale", type=_creature_scale, default=1.0, metavar="S|fit",
                         help="creature size relative to the footage (default: 1, true "
                              "size); 'fit' shrinks a crowd to fit the view and prints the "
@@ -54,23 +62,36 @@ def _read_mask(path):
         raise VspriteError(f"{path}: cannot read the foreground mask ({exc})") from None
 
 
+def bundle_paths(args) -> list:
+    """The bundle files the options name (the one that ships with vsprite by default)."""
+    from ._conventions import bundle_file
+
+    return [bundle_file(name) for name in args.bundle or ["default"]]
+
+
 def bundle_path(args):
-    """The bundle file the options name (the one that ships with vsprite by default)."""
-    from ..bundle import default_bundle_path
-
-    return default_bundle_path() if args.bundle in (None, "default") else args.bundle
+    """The first bundle file the options name: the scene's."""
+    return bundle_paths(args)[0]
 
 
-def make_player(args):
-    """Load the bundle and build the :class:`~engine.app.Player` the options describe."""
+def bundle_inputs(args) -> dict:
+    """``{label: path}`` of the bundles, for :func:`~engine.io.check_inputs_and_outputs`."""
+    paths = bundle_paths(args)
+    return {("BUNDLE" if i == 0 else f"BUNDLE {i + 1}"): p for i, p in enumerate(paths)}
+
+
+def make_player(args, bundle=None):
+    """Load the bundles (unless given, already loaded: one or a list) and build the
+    :class:`~engine.app.Player` the options describe."""
     from ..app._player import Player
     from ..bundle import load_bundle
 
-    bundle = load_bundle(None if args.bundle in (None, "default") else args.bundle)
+    if bundle is None:
+        bundle = [load_bundle(path) for path in bundle_paths(args)]
     mask = None if args.foreground is None else _read_mask(args.foreground)
     player = Player(bundle, control=args.control, count=args.count, size=args.size,
                     seed=args.seed, temperature=args.temperature, shadows=args.shadows,
-                    scale=args.scale, foreground=mask)
+                    scale=args.scale, foreground=mask, identity=args.identity)
     if args.scale == "fit":
         print(f"--scale fit: creatures drawn at {player.scale:.2f}x their footage size",
               file=sys.stderr)
@@ -80,7 +101,7 @@ def make_player(args):
 def render_clip(player, output, frames: int, fps: float | None = None,
                 desc: str = "rendering") -> str:
     """Render ``frames`` headless frames of ``player`` to ``output`` (mp4/gif/folder)."""
-    from tqdm import tqdm
+    from ..io import progress as tqdm
 
     from ..io import open_video_writer
     from ..render import create_headless_context

@@ -14,6 +14,9 @@ keys: Esc quits, Space pauses, F12 saves a screenshot, C cycles the controller
 
 On a machine with no display, renders a short headless clip of the same demo
 instead and says where it wrote it.
+
+Screenshots and that clip go to the current folder, or to $VSPRITE_OUTPUT_DIR
+if it is set; each is printed with its full path.
 """
 
 
@@ -28,9 +31,13 @@ def register(subparsers):
     add_scene_options(p, default_control="mouse")
     p.add_argument("--frames", type=frame_count, default=None,
                    help="stop after this many frames (default: run until closed)")
-    p.add_argument("--fallback-output", default="vsprite-play.mp4", metavar="PATH",
+    p.add_argument("--hud", action=argparse.BooleanOptionalAction, default=True,
+                   help="draw the fps / sprites / controller readout (default: on; "
+                        "--no-hud hides it)")
+    p.add_argument("--fallback-output", default=None, metavar="PATH",
                    help="where the headless clip goes when there is no display "
-                        "(default: ./vsprite-play.mp4)")
+                        "(default: vsprite-play.mp4 in $VSPRITE_OUTPUT_DIR or the "
+                        "current folder)")
     p.add_argument("--fallback-seconds", type=seconds, default=10.0, metavar="S",
                    help="length of that clip (default: 10)")
     p.set_defaults(func=run)
@@ -38,26 +45,55 @@ def register(subparsers):
 
 def run(args):
     from ..app import NoDisplayError, Window
+    from ..app._startup import build_while_drawing
+    from ..bundle import load_bundle
     from ..io import check_inputs_and_outputs
     from ..io._video_writer import output_kind
-    from ._options import bundle_path, make_player, render_clip
+    from ._conventions import output_dir, result
+    from ._options import bundle_inputs, bundle_paths, make_player, render_clip
 
+    if args.fallback_output is None:
+        args.fallback_output = str(output_dir() / "vsprite-play.mp4")
     folder = output_kind(args.fallback_output) == "png"
-    check_inputs_and_outputs({"BUNDLE": bundle_path(args)},
+    check_inputs_and_outputs(bundle_inputs(args),
                              {"--fallback-output": args.fallback_output},
                              folders=("--fallback-output",) if folder else ())
 
-    player = make_player(args)
+    # The bundle is read (and a bad one refused) before any window opens.
+    bundles = [load_bundle(path) for path in bundle_paths(args)]
+    bundle = bundles if len(bundles) > 1 else bundles[0]
     try:
-        window = Window(size=args.size, title=f"vsprite: {player.bundle.path.name}")
+        window = Window(size=args.size,
+                        title="vsprite: " + " + ".join(b.path.name for b in bundles))
     except NoDisplayError as exc:
+        player = make_player(args, bundle)
+        player.hud = args.hud
         frames = args.frames or max(1, round(args.fallback_seconds * player.bundle.fps))
         print(f"vsprite: {exc}; rendering a {frames / player.bundle.fps:.0f} s headless clip "
               f"of the {args.control} demo instead", file=sys.stderr)
         path = render_clip(player, args.fallback_output, frames)
-        print(f"wrote {path} ({frames} frames, {args.size[0]}x{args.size[1]})")
+        result(f"wrote {path} ({frames} frames, {args.size[0]}x{args.size[1]})")
         return 0
     with window:
+        # A first run compiles the simulation kernels (10-40 s): the window is open
+        # and drawn meanwhile, the world is made and stepped once on a thread.
+        player = build_while_drawing(window, bundles[0], lambda: make_player(args, bundle),
+                                     warm=_warm_up)
+        if player is None:  # closed while starting
+            return 0
+        player.hud = args.hud
         player.resize(window.framebuffer_size)
-        player.run_window(window, max_frames=args.frames)
+        player.run_window(window, max_frames=args.frames, screenshot_dir=output_dir())
     return 0
+
+
+def _warm_up(player) -> None:
+    """One simulation step on a copy of the player's world, so that the step kernels
+    are compiled before the window needs them; the player's own world is not
+    touched, so the run is the same as without the warm-up."""
+    import copy
+
+    world = player.world
+    shared = {id(b): b for b in world.bundles}  # the bundles' tiles are not copied
+    scratch = copy.deepcopy(world, memo=shared)
+    scratch.advance(1.0 / float(world.bundle.fps))

@@ -21,8 +21,12 @@ def register(subparsers):
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scene_options(p, default_control="flock")
-    p.add_argument("-o", "--output", default="vsprite-render.mp4",
-                   help="output .mp4, .gif or folder (default: ./vsprite-render.mp4)")
+    p.add_argument("-o", "--output", default=None,
+                   help="output .mp4, .gif or folder (default: ./BUNDLE.mp4, named after "
+                        "the bundle: ./fish.mp4 for the default)")
+    p.add_argument("--hud", action=argparse.BooleanOptionalAction, default=False,
+                   help="draw the fps / sprites / controller readout into the video "
+                        "(default: off, a clean picture)")
     p.add_argument("--frames", type=frame_count, default=300,
                    help="number of frames (default: 300)")
     p.add_argument("--fps", type=output_fps, default=None,
@@ -34,13 +38,17 @@ def register(subparsers):
 def run(args):
     from ..io import check_inputs_and_outputs, check_output_path
     from ..io._video_writer import output_kind
-    from ._options import bundle_path, make_player, render_clip
+    from ._conventions import derived_output, result
+    from ._options import bundle_inputs, bundle_path, make_player, render_clip
 
+    if args.output is None:
+        args.output = str(derived_output(bundle_path(args), ".mp4", here=True))
     folder = output_kind(args.output) == "png"
-    check_inputs_and_outputs({"BUNDLE": bundle_path(args)}, {"-o": args.output},
+    check_inputs_and_outputs(bundle_inputs(args), {"-o": args.output},
                              folders=("-o",) if folder else ())
     check_output_path(args.output, directory=folder)
     player = make_player(args)
+    player.hud = args.hud
     path = render_clip(player, args.output, args.frames, fps=args.fps)
-    print(f"wrote {path} ({args.frames} frames, {args.size[0]}x{args.size[1]})")
+    result(f"wrote {path} ({args.frames} frames, {args.size[0]}x{args.size[1]})")
     return 0

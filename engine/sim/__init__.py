@@ -19,11 +19,24 @@ Example
 >>> xyz = world.draw_positions(alpha)   # (201, 3) positions; tiles: world.sprite
 >>> came_from, shows, cost = world.last_transitions   # the last step's choices
 
+Several species share one world (their bundles must agree on plane, frame rate,
+blend-in frames and table directions): each sprite plays its own bundle's graph,
+and :attr:`World.bundle_index` says whose it is, for the renderer.
+
+>>> tank = World([fish_bundle, crab_bundle], seed=1)
+>>> school = tank.add(50, controller="flock")            # fish (bundle 0)
+>>> crabs = tank.add(3, controller="free", bundle=1)     # or bundle=crab_bundle
+>>> tank.set_flocking(species="apart")                   # each species schools alone
+>>> renderer = Renderer(ctx, tank.bundles)
+>>> renderer.render(camera, tank.draw_positions(alpha), tank.sprite,
+...                 bundle_index=tank.bundle_index)
+
 :func:`measure_quality` measures how well a bundle steers (``vsprite inspect
 BUNDLE --quality``).
 """
 
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
+from ._identity import DEFAULT_IDENTITY, IDENTITY_MODES
 from ._quality import QualityReport
 from ._quality import format_report as format_quality
 from ._quality import measure as measure_quality
@@ -31,4 +44,5 @@ from ._world import DEFAULT_NOVELTY, PARALLEL_MIN_SPRITES, RECENT_STEPS, World
 
 __all__ = ["World", "Controller", "Role", "FlockSettings", "keys_to_goal",
            "PARALLEL_MIN_SPRITES", "DEFAULT_NOVELTY", "RECENT_STEPS", "QualityReport",
-           "measure_quality", "format_quality"]
+           "measure_quality", "format_quality",
+           "IDENTITY_MODES", "DEFAULT_IDENTITY"]

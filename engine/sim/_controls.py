@@ -8,7 +8,7 @@ from enum import IntEnum
 import numpy as np
 
 from ..errors import VspriteError
-from . import _kernels as K
+from . import _contract as K
 
 
 class Controller(IntEnum):
@@ -91,6 +91,11 @@ class FlockSettings:
         across sprites, so each step does ``1/every`` of the work) and held in
         between: a reaction time of up to ``every`` frames, which keeps large
         schools cheap. 1 recomputes every goal at every step.
+    species : {"mix", "apart"}
+        In a world of several bundles: ``"mix"`` (default) flocks all species
+        together; ``"apart"`` makes each sprite align and cohere with its own
+        species only (separation still keeps it off every other sprite), so
+        each species schools on its own.
     """
 
     neighbour_radius: float
@@ -103,6 +108,7 @@ class FlockSettings:
     flee: float = 1.5
     chase: float = 2.0
     every: int = 2
+    species: str = "mix"
 
     @classmethod
     def for_size(cls, body: float) -> "FlockSettings":
@@ -118,6 +124,9 @@ class FlockSettings:
                 raise VspriteError(f"flocking setting {name} = {value!r} must be finite and >= 0")
         if self.neighbour_radius <= 0:
             raise VspriteError("flocking setting neighbour_radius must be > 0")
+        if self.species not in ("mix", "apart"):
+            raise VspriteError(f"flocking setting species = {self.species!r} must be 'mix' "
+                               "or 'apart'")
         if int(self.every) != self.every or not 1 <= self.every <= 63:
             raise VspriteError(f"flocking setting every = {self.every!r} must be an integer "
                                "from 1 to 63")

@@ -6,9 +6,9 @@ a blend of two policies is no policy that heads half-way: on the default fish
 the walk swung between the two compass directions (median heading error 15 to
 17 degrees at the 16 half-way goals, against 1.5 to 2 at the compass goals).
 So the world solves, once per bundle, tables for directions that split every
-gap wider than ``MAX_GAP_DEG``, with the bundle's own direction term and the
-same Bellman equation (FORMAT.md), and the kernels interpolate between the
-nearest two of the finer set.
+gap wider than ``MAX_GAP_DEG``, with the bundle's direction term (times
+``DIRECTION_GAIN``) and the same Bellman equation (FORMAT.md), and the kernels
+interpolate between the nearest two of the finer set.
 
 The solver is policy iteration, exact for this deterministic problem and a few
 rounds of ``O(E)`` each: the kernels of :mod:`engine.sim.policy`, which ``vsprite
@@ -27,15 +27,23 @@ from .policy import backup, policy_iteration
 
 #: Gaps between table directions wider than this are split into equal parts.
 MAX_GAP_DEG = 22.5 + 1e-6
+#: The solved tables' direction term, as a multiple of the bundle's ``delta``
+#: (all of them, the bundle's own directions solved again, so that the tables
+#: the kernels interpolate between weigh heading alike). Measured on the default
+#: fish, gain 1 -> 2: half-way heading error 7.2 -> 5.8 deg, compass 1.9 -> 1.8,
+#: jitter 0.94 -> 1.03x the footage's, jumps 16 -> 20% of transitions; gain 3
+#: let a short loop through (10 steps, at a half-way goal).
+DIRECTION_GAIN = 2.0
 
 _cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def refined_tables(bundle, max_gap_deg: float = MAX_GAP_DEG):
-    """``(directions, direction_cost, value_direction)`` with the bundle's tables
-    plus solved ones in every gap wider than ``max_gap_deg`` (float32/float64 as
-    the bundle's; the bundle's own tables unchanged). Cached per bundle."""
-    key = round(float(max_gap_deg), 9)
+    """``(directions, direction_cost, value_direction)``: the bundle's directions
+    plus solved ones in every gap wider than ``max_gap_deg``, every table with the
+    direction term ``DIRECTION_GAIN * delta`` (float32). A bundle with no such
+    gap keeps its own tables. Cached per bundle."""
+    key = (round(float(max_gap_deg), 9), float(DIRECTION_GAIN))
     per_bundle = _cache.setdefault(bundle, {})
     if key not in per_bundle:
         per_bundle[key] = _solve(bundle, math.radians(max_gap_deg))
@@ -51,6 +59,7 @@ def _solve(bundle, max_gap):
     if n_dir < 2 or (gaps <= max_gap * (1 + 1e-4)).all():
         return bundle.directions, bundle.direction_cost, bundle.value_direction
     delta, share = _direction_term(bundle, directions, dcost)
+    delta *= DIRECTION_GAIN
     heading = np.arctan2(bundle.velocity[:, 1], bundle.velocity[:, 0]).astype(np.float64)
     offsets = np.ascontiguousarray(bundle.edge_offsets, np.int64)
     target = np.ascontiguousarray(bundle.edge_target, np.int64)
@@ -58,11 +67,27 @@ def _solve(bundle, max_gap):
     alpha = float(bundle.alpha)
     no_node_cost = np.zeros(len(offsets) - 1)
     out_dir, out_cost, out_values = [], [], []
+
+    def solve(node_cost, v):
+        """The table of one direction term, started from the greedy policy of ``v``."""
+        policy_iteration(offsets, target, cost, node_cost, alpha, v, 200)
+        levels = np.empty_like(values[0])
+        levels[0] = v
+        for level in range(1, levels.shape[0]):
+            backup(offsets, target, cost, no_node_cost, alpha, levels[level - 1],
+                   levels[level])
+        return node_cost, levels
+
     for a in range(n_dir):
         b = (a + 1) % n_dir
         out_dir.append(directions[a])
-        out_cost.append(dcost[a])
-        out_values.append(values[a])
+        if DIRECTION_GAIN != 1.0:
+            c, lv = solve(DIRECTION_GAIN * dcost[a], DIRECTION_GAIN * values[a, 0])
+            out_cost.append(c)
+            out_values.append(lv)
+        else:
+            out_cost.append(dcost[a])
+            out_values.append(values[a])
         # (The tolerance absorbs float32 directions: 45 degrees stays 2 parts.)
         parts = int(math.ceil(gaps[a] / max_gap - 1e-4))
         for p in range(1, parts):
@@ -70,13 +95,8 @@ def _solve(bundle, max_gap):
             theta = directions[a] + w * gaps[a]
             diff = np.abs((heading - theta + np.pi) % (2 * np.pi) - np.pi)
             node_cost = delta * (share * diff + (1.0 - share) * (np.pi / 2))
-            v = (1 - w) * values[a, 0] + w * values[b, 0]
-            policy_iteration(offsets, target, cost, node_cost, alpha, v, 200)
-            levels = np.empty_like(values[a])
-            levels[0] = v
-            for level in range(1, levels.shape[0]):
-                backup(offsets, target, cost, no_node_cost, alpha, levels[level - 1],
-                       levels[level])
+            v = DIRECTION_GAIN * ((1 - w) * values[a, 0] + w * values[b, 0])
+            node_cost, levels = solve(node_cost, v)
             out_dir.append(theta % (2 * np.pi))
             out_cost.append(node_cost)
             out_values.append(levels)

@@ -17,6 +17,10 @@ read from the bundle's runs:
   steps whose heading changes by more than 30 degrees, while steering, against
   consecutive frames of the footage; and the share of transitions that jump
   (are not the footage's own next frame);
+- **identity**: on bundles that record individuals, the share of the played
+  transitions (of the repetition run) that show another individual than the
+  step before, in the world's identity mode and in each mode; and how many
+  individuals can stand alone as characters (``engine.sim._identity``);
 - **pointer reach**: mouse sprites sent to random points of the playable area
   (the tank less half a body at each wall), points near every wall included:
   the share that ends up (the median over its last 60 steps) within one body
@@ -32,6 +36,8 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+
+from ._identity import IDENTITY_MODES, identity_graph, identity_switches
 
 #: Goal directions the report steers at: the 8 compass ones and the 8 half-way.
 GOALS_DEG = tuple(22.5 * k for k in range(16))
@@ -66,6 +72,11 @@ class QualityReport:
     pointer_misses: list[list[float]] = field(default_factory=list)
     temperature: float = 0.0
     novelty: float | None = None
+    identity: str = "free"                  # the identity mode measured
+    individuals: int = 0                    # distinct individuals the bundle records
+    stand_alone: int = 0                    # of them, those that can stand alone
+    identity_switches: float | None = None  # share of transitions switching individual
+    identity_switches_by_mode: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -134,20 +145,44 @@ def footage_turn_steps(bundle, turn_deg: float, quantile: float = 0.25) -> float
     need = math.radians(turn_deg - TURN_TOLERANCE_DEG)
     floor = _speed_floor(bundle)
     latencies = []
-    for r in np.unique(run):
-        v = vel[run == r]
+    order = np.argsort(run, kind="stable")
+    cuts = np.flatnonzero(np.diff(run[order])) + 1
+    for rows in np.split(order, cuts):
+        v = vel[rows]
         v = v[_moving(v, floor)]
         if len(v) < 3:
             continue
         h = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
-        # For each start, the first later frame beyond the needed change.
-        for t in range(len(h) - 1):
-            hit = np.nonzero(np.abs(h[t + 1:] - h[t]) >= need)[0]
-            if hit.size:
-                latencies.append(hit[0] + 1)
+        latencies.extend(_first_turns(h, need).tolist())
     if not latencies:
         return None
     return float(np.quantile(latencies, quantile))
+
+
+def _first_turns(h: np.ndarray, need: float) -> np.ndarray:
+    """For every start ``t``, the fewest steps ``k`` with ``|h[t + k] - h[t]| >=
+    need``, for the starts that have one. ``O(n log n)``: binary lifting over
+    range maxima and minima of ``h`` (``hi[k][i] = max h[i : i + 2**k]``)."""
+    n = len(h)
+    if n < 2:
+        return np.zeros(0, np.int64)
+    hi, lo = [h], [h]
+    while (1 << len(hi)) <= n:
+        half = 1 << (len(hi) - 1)
+        hi.append(np.maximum(hi[-1][:-half], hi[-1][half:]))
+        lo.append(np.minimum(lo[-1][:-half], lo[-1][half:]))
+    start = np.arange(n - 1)
+    up, down = h[:-1] + need, h[:-1] - need
+    pos = start + 1                 # every frame before pos stays within need of h[t]
+    for k in range(len(hi) - 1, -1, -1):
+        width = 1 << k
+        ok = pos + width <= n
+        idx = np.where(ok, pos, 0)
+        ok &= (hi[k][np.minimum(idx, len(hi[k]) - 1)] < up) & \
+              (lo[k][np.minimum(idx, len(lo[k]) - 1)] > down)
+        pos = np.where(ok, pos + width, pos)
+    found = pos < n
+    return (pos - start)[found]
 
 
 def _steer_run(bundle, seed, settings, goals_rad, per_goal, warmup, window):
@@ -159,6 +194,7 @@ def _steer_run(bundle, seed, settings, goals_rad, per_goal, warmup, window):
     world.set_goal(ids, goal)
     world.step(warmup)
     shown = np.empty((window, len(ids)), np.int64)
+    came = np.empty((window, len(ids)), np.int64)
     moved = np.empty((window, len(ids), 2), np.float64)
     cost = np.empty((window, len(ids)), np.float64)
     jump = np.empty((window, len(ids)), bool)
@@ -168,11 +204,12 @@ def _steer_run(bundle, seed, settings, goals_rad, per_goal, warmup, window):
         world.step(1)
         came_from, went_to, c = world.last_transitions
         shown[t] = went_to
+        came[t] = came_from
         cost[t] = c
         nxt = np.minimum(came_from + 1, n_tiles - 1)
         jump[t] = ~((went_to == came_from + 1) & (run[nxt] == run[came_from]))
         moved[t] = world.to_plane(world.position) - world.to_plane(world.previous_position)
-    return goal, shown, moved, cost, jump
+    return goal, shown, moved, cost, jump, came
 
 
 def _turn_latency(bundle, seed, settings, turn_deg, starts=4, warmup=150, limit=200):
@@ -250,8 +287,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
     """The quality report of ``bundle`` (see module); ``settings`` go to :class:`World`
     (``temperature=``, ``novelty=`` ...)."""
     goals = np.radians(np.array(GOALS_DEG))
-    goal, shown, moved, cost, jump = _steer_run(bundle, seed, settings, goals, per_goal,
-                                                warmup, window)
+    goal, shown, moved, cost, jump, came = _steer_run(bundle, seed, settings, goals, per_goal,
+                                                      warmup, window)
     periods = [exact_period(shown[:, k]) for k in range(shown.shape[1])]
     cycling = [p for p in periods if p]
     floor = _speed_floor(bundle)
@@ -271,6 +308,18 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
     from ._world import World
 
     probe = World(bundle, **settings)
+    ident = identity_graph(bundle, probe.identity)
+    switches, by_mode = None, {}
+    if ident.individuals >= 2:
+        switches = float(identity_switches(bundle, came, shown).mean())
+        for mode in IDENTITY_MODES:
+            if mode == probe.identity:
+                by_mode[mode] = switches
+                continue
+            other = dict(settings, identity=mode)
+            _, to, _, _, _, frm = _steer_run(bundle, seed, other, goals, max(per_goal // 2, 1),
+                                             warmup, window)
+            by_mode[mode] = float(identity_switches(bundle, frm, to).mean())
     return QualityReport(
         sprites=len(bundle.velocity), fps=float(bundle.fps), window=window,
         cycle_share=len(cycling) / len(periods), cycle_periods=sorted(cycling),
@@ -288,6 +337,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
         mean_transition_cost=float(cost.mean() / max(bundle.sigma, 1e-12)),
         pointer_reach=reach, pointer_points=n_points, pointer_misses=misses,
         temperature=probe.temperature, novelty=getattr(probe, "novelty", None),
+        identity=probe.identity, individuals=ident.individuals, stand_alone=ident.stand_alone,
+        identity_switches=switches, identity_switches_by_mode=by_mode,
     )
 
 
@@ -320,6 +371,18 @@ def format_report(report: QualityReport) -> str:
         f"transitions, mean cost {r.mean_transition_cost:.2f} sigma",
         f"  pointer      {r.pointer_points * r.pointer_reach:.0f}/{r.pointer_points} targets "
         f"reached within one body length",
-        "  identity     not measured (the bundle records no individuals)",
+        _identity_line(r),
     ]
     return "\n".join(lines)
+
+
+def _identity_line(r: QualityReport) -> str:
+    if r.individuals == 0:
+        return "  identity     the bundle records no individuals (one creature)"
+    if r.individuals < 2 or r.identity_switches is None:
+        return (f"  identity     one individual ({r.stand_alone} can stand alone as a character); "
+                f"no switches possible")
+    others = ", ".join(f"{m} {100 * v:.1f}%" for m, v in r.identity_switches_by_mode.items())
+    return (f"  identity     {r.individuals} individuals, {r.stand_alone} can stand alone as "
+            f"characters; {100 * r.identity_switches:.1f}% of transitions switch individual "
+            f"in mode {r.identity} (by mode: {others})")

@@ -11,9 +11,12 @@ import numpy as np
 
 from ..bundle import BUNDLE_SCHEMA, Bundle, validate
 from ..errors import VspriteError
-from . import _kernels as K
+from . import _contract as K
+from ._choice import choice_tables
+from ._drivers import run_steps_parallel, run_steps_serial
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
 from ._directions import MAX_GAP_DEG, refined_tables
+from ._identity import DEFAULT_IDENTITY, identity_graph
 
 # Below this many sprites the serial kernels win: starting a parallel loop costs
 # more than stepping a few thousand sprites on one core. (Measured on 2 cores,
@@ -32,18 +35,20 @@ RECENT_STEPS = K.RECENT_STEPS
 _MAX_CELLS_PER_SPRITE = 2
 _MIN_CELL_BUDGET = 256
 
-_STATE_FIELDS = ("position", "previous_position", "sprite", "goal", "controller", "role",
-                 "blend", "sector", "rng", "heading", "scale", "scripted_goal",
-                 "clamps", "trim", "flock_goal", "flock_phase")
+#: Species (bundles) one world can hold (``bundle_index`` is uint8).
+MAX_BUNDLES = 255
+
+_STATE_FIELDS = K.State._fields
 _DTYPES = {"position": (np.float32, 3), "previous_position": (np.float32, 3),
            "sprite": (np.int32, 0), "goal": (np.float32, 2), "controller": (np.uint8, 0),
            "role": (np.uint8, 0), "blend": (np.int32, 0), "sector": (np.int32, 0),
            "rng": (np.uint64, 0), "heading": (np.float32, 2), "scale": (np.float32, 0),
            "scripted_goal": (np.float32, 2),
            "clamps": (np.int64, 0), "trim": (np.float32, 0),
-           "flock_goal": (np.float32, 2), "flock_phase": (np.uint8, 0)}
-# The choice's record and the novelty memory (_kernels.Memory), kept apart from
-# the state tuple so that the kernels read them by name.
+           "flock_goal": (np.float32, 2), "flock_phase": (np.uint8, 0),
+           "bundle_index": (np.uint8, 0)}
+# The choice's record and the novelty memory (_contract.Memory), kept apart from
+# the state so that the kernels read them under their own name.
 _MEMORY_DTYPES = {"came_from": (np.int32, 0), "cost": (np.float32, 0),
                   "recent": (np.int32, K.RECENT_STEPS), "streak": (np.float32, 0),
                   "seen_bits": (np.uint64, 0)}
@@ -55,8 +60,47 @@ def _readonly(view: np.ndarray) -> np.ndarray:
     return view
 
 
+def _nonnegative(name, value) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0):
+        raise VspriteError(f"{name} must be finite and >= 0, got {value!r}")
+    return value
+
+
+def _fraction(name, value) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and 0 <= value < 1):
+        raise VspriteError(f"{name} must be in 0..1 (1 excluded), got {value!r}")
+    return value
+
+
+class _Setting:
+    """A World setting that lives in the kernels' parameter array: read as a
+    float, checked when set (``check(name, value)`` returns the value to store)."""
+
+    def __init__(self, index: int, doc: str, check=_nonnegative):
+        self.index = index
+        self.check = check
+        self.__doc__ = doc
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, world, owner=None):
+        if world is None:
+            return self
+        return float(world._params[self.index])
+
+    def __set__(self, world, value):
+        world._params[self.index] = self.check(self.name, value)
+
+
+def _bundle_name(bundle) -> str:
+    return str(bundle.path.name) if getattr(bundle, "path", None) is not None else "bundle"
+
+
 class World:
-    """All sprites of one bundle, their controllers and the tank they swim in.
+    """All sprites of one or more bundles, their controllers and the tank they swim in.
 
     Every per-sprite quantity is a numpy array, and :meth:`step` advances all
     sprites at once in compiled code: each sprite takes a goal direction from its
@@ -66,8 +110,11 @@ class World:
 
     Parameters
     ----------
-    bundle : Bundle
-        A loaded sprite bundle (:func:`engine.load_bundle`).
+    bundle : Bundle, or a list of them
+        A loaded sprite bundle (:func:`engine.load_bundle`), or several: one
+        species each (a tank with fish and a crab), see :attr:`bundles` and
+        :meth:`add`'s ``bundle``. The first decides the defaults (bounds, body
+        size, radii) and the units of ``temperature`` and ``novelty``.
     bounds : (lo, hi), optional
         The tank, two world points (x, y, z). Default: the background plate's size
         in world units, centred on the origin, with the plate as its front face
@@ -99,6 +146,10 @@ class World:
         interpolated as FORMAT.md says.
     wall_slide : bool
         Player and scripted goals slide along walls (see :attr:`wall_slide`).
+    identity : {"free", "similar", "character"}
+        On bundles from several individuals: any transition, switches only
+        between look-alikes, or each creature stays one individual where its
+        sprites cover the directions (``engine.sim._identity``).
 
     Notes
     -----
@@ -109,18 +160,29 @@ class World:
     the sprite's own z; ``"ground"`` is world x-z at the sprite's y, with the
     velocity's y along -z. Goals, the pointer and obstacles are taken in that
     plane's coordinates (u, v) = (x, y) or (x, -z).
+
+    Several bundles share one world when they agree on the motion plane, the
+    frame rate, the blend-in frames and the table directions (a one-line error
+    says which differ). Each sprite plays only its own bundle's tiles and edges
+    (:attr:`bundle_index`; :attr:`sprite` is a tile index of that bundle), so
+    ``renderer.render(camera, world.draw_positions(alpha), world.sprite,
+    bundle_index=world.bundle_index)`` with ``Renderer(ctx, world.bundles)``
+    draws them all in one pass. A bundle's costs are scaled by the first
+    bundle's ``sigma`` over its own, so that one temperature and one novelty
+    mean the same to every species; flocking mixes species or keeps them
+    apart (``set_flocking(species=...)``).
     """
 
-    def __init__(self, bundle: Bundle, bounds=None, seed: int = 0, temperature: float = 0.0,
+    def __init__(self, bundle: Bundle | list[Bundle], bounds=None, seed: int = 0, temperature: float = 0.0,
                  wall_margin: float | None = None, capacity: int = 64,
                  novelty: float | None = None,
-                 max_direction_gap: float | None = MAX_GAP_DEG, wall_slide: bool = True):
-        if not isinstance(bundle, Bundle):
-            raise VspriteError(f"World needs an engine.Bundle, got {type(bundle).__name__}")
-        if bundle.path is None:
-            # The loader validated files; an in-memory bundle is checked here,
-            # before any kernel indexes with its arrays.
-            validate("<bundle in memory>", bundle.meta, bundle.arrays(), BUNDLE_SCHEMA)
+                 max_direction_gap: float | None = MAX_GAP_DEG, wall_slide: bool = True,
+                 identity: str = DEFAULT_IDENTITY):
+        bundles = list(bundle) if isinstance(bundle, (list, tuple)) else [bundle]
+        if not bundles:
+            raise VspriteError("World needs at least one bundle")
+        bundle = bundles[0]
+        self._check_bundle(bundle)
         self.bundle = bundle
         plane = str(bundle.meta.get("plane", "image"))
         if plane not in ("image", "ground"):
@@ -130,17 +192,14 @@ class World:
         self._n = 0
         self._arrays: dict[str, np.ndarray] = {}
         self._allocate(max(int(capacity), 1))
-        if len(bundle.directions) == 0:
-            raise VspriteError(f"{bundle.path or 'bundle'}: the bundle has no direction tables")
-        if max_direction_gap is None:
-            tables = bundle.directions, bundle.direction_cost, bundle.value_direction
-        else:
-            tables = refined_tables(bundle, _nonnegative("max_direction_gap",
-                                                         max_direction_gap))
-        #: The table directions the kernels interpolate between (radians): the
-        #: bundle's, plus solved ones in gaps wider than ``max_direction_gap``.
-        self.table_directions = np.asarray(tables[0], np.float64).copy()
-        self._tables = _kernel_tables(bundle, *tables)
+        self._identity_mode = identity
+        self._max_direction_gap = (None if max_direction_gap is None else
+                                   _nonnegative("max_direction_gap", max_direction_gap))
+        self._bundles: list[Bundle] = []
+        self._bundle_tables: list = []   # per bundle: its kernel tables alone
+        self._identities: list = []      # per bundle: its identity graph
+        for b in bundles:
+            self._attach(b)
         self.step_seconds = 1.0 / bundle.fps
         #: Most steps one :meth:`advance` runs: a quarter second of footage (at
         #: least 5), so that footage at any frame rate plays at its true speed
@@ -163,7 +222,6 @@ class World:
         self.body_size = bundle.tile_size / bundle.tile_scale
 
         self._params = np.zeros(K.N_PARAMS, np.float64)
-        self._params[K.P_ALPHA] = bundle.alpha
         self._params[K.P_BLEND] = bundle.blend_frames
         self._params[K.P_PLANE] = K.PLANE_IMAGE if plane == "image" else K.PLANE_GROUND
         self._params[K.P_HYST] = 0.25 * (2 * math.pi / len(self.table_directions))
@@ -175,9 +233,8 @@ class World:
         own_gap = np.diff(np.append(own, own[0] + 2 * math.pi)).min()
         refined = len(self.table_directions) > len(own)
         self._params[K.P_RESTART_ANGLE] = 0.75 * own_gap if refined else 0.0
-        self._params[K.P_BODY_HALF] = 0.5 * self.body_size
         self.wall_slide = wall_slide
-        self._params[K.P_HEADING_KEEP] = 0.8
+        self.heading_keep = 0.8
         self.heading_trim = 0.02
         self.temperature = temperature
         self.novelty = DEFAULT_NOVELTY if novelty is None else novelty
@@ -190,7 +247,10 @@ class World:
         self.obstacle_margin = self.wall_margin
         self._obstacles = np.zeros((0, 3), np.float32)
         self.idle_radius = 0.5 * self.body_size
-        self.resume_radius = self.body_size
+        # Below one body length, so that a sprite circling the pointer stays
+        # within the body length the pointer promises (quality report: 19 -> 20
+        # of 20 targets on the default fish).
+        self.resume_radius = 0.75 * self.body_size
         self._flock = FlockSettings.for_size(self.body_size)
         self._keys_goal = None
         self._pointer = None
@@ -219,21 +279,160 @@ class World:
                 arr[:self._n] = old[name][:self._n]
             self._arrays[name] = arr
         self._capacity = capacity
-        self._state = tuple(self._arrays[name] for name in _STATE_FIELDS)
-        self._memory = K.Memory(*(self._arrays[name] for name in K.Memory._fields))
-        # Flocking grid (see _kernels.grid_scatter): cell offsets (sized in
-        # _prepare); per sprite its cell; then in grid order the sprite ids, the
-        # snapshot (rows u, v, heading u, heading v), flags, and the flocking
-        # pass's scratch; then the strips (_kernels.strip_bases: column
-        # offsets, and the snapshot copied, sized in _prepare); then per sprite
-        # its flags (role, flocking, phase).
-        self._grid = (np.zeros(2, np.int32), np.zeros(capacity, np.int32),
-                      np.zeros(capacity, np.int32),
-                      np.zeros((4, capacity + K.STRIP_COPY), np.float32),
-                      np.zeros(capacity, np.uint8), np.zeros(capacity, np.int32),
-                      np.zeros((1, 2), np.int32), np.zeros((4, 1), np.float32),
-                      np.zeros(capacity, np.uint8))
+        self._state = K.State(**{name: self._arrays[name] for name in _STATE_FIELDS})
+        self._memory = K.Memory(**{name: self._arrays[name] for name in K.Memory._fields})
+        # The flocking grid (engine.sim._grid; cell offsets and strips are
+        # sized in _prepare).
+        self._grid = K.Grid(
+            cell_start=np.zeros(2, np.int32), cell_of=np.zeros(capacity, np.int32),
+            items=np.zeros(capacity, np.int32),
+            snapshot=np.zeros((K.SNAPSHOT_ROWS, capacity + K.STRIP_COPY), np.float32),
+            snapshot_flags=np.zeros(capacity, np.uint8), todo=np.zeros(capacity, np.int32),
+            strip_start=np.zeros((1, 2), np.int32),
+            strips=np.zeros((K.SNAPSHOT_ROWS, 1), np.float32),
+            sprite_flags=np.zeros(capacity, np.uint8))
         self._grid_cells = -1
+
+    # --------------------------------------------------------------- species
+
+    def _check_bundle(self, bundle) -> None:
+        if not isinstance(bundle, Bundle):
+            raise VspriteError(f"World needs an engine.Bundle, got {type(bundle).__name__}")
+        if bundle.path is None:
+            # The loader validated files; an in-memory bundle is checked here,
+            # before any kernel indexes with its arrays.
+            validate("<bundle in memory>", bundle.meta, bundle.arrays(), BUNDLE_SCHEMA)
+        if len(bundle.directions) == 0:
+            raise VspriteError(f"{bundle.path or 'bundle'}: the bundle has no direction tables")
+
+    def _attach(self, bundle) -> int:
+        """Make ``bundle`` one of the world's species (if it is not yet); return
+        its :attr:`bundle_index`."""
+        for index, known in enumerate(self._bundles):
+            if known is bundle:
+                return index
+        self._check_bundle(bundle)
+        if len(self._bundles) >= MAX_BUNDLES:
+            raise VspriteError(f"a world holds at most {MAX_BUNDLES} bundles")
+        # The identity mode steers on a graph derived from the bundle's
+        # (engine.sim._identity); "free" is the bundle itself.
+        identity = identity_graph(bundle, self._identity_mode)
+        steered = identity.bundle
+        if self._max_direction_gap is None:
+            tables = steered.directions, steered.direction_cost, steered.value_direction
+        else:
+            tables = refined_tables(steered, self._max_direction_gap)
+        directions = np.asarray(tables[0], np.float64).copy()
+        if self._bundles:
+            self._check_compatible(bundle, directions)
+        else:
+            #: The table directions the kernels interpolate between (radians):
+            #: the bundle's, plus solved ones in gaps wider than
+            #: ``max_direction_gap``.
+            self.table_directions = directions
+            self._identity = identity
+        self._bundles.append(bundle)
+        self._identities.append(identity)
+        self._bundle_tables.append(_kernel_tables(steered, *tables))
+        self._join_tables()
+        return len(self._bundles) - 1
+
+    def _check_compatible(self, bundle, directions) -> None:
+        """One line naming what keeps ``bundle`` out of this world, and the fix."""
+        first = self.bundle
+        a, b = _bundle_name(first), _bundle_name(bundle)
+        if a == b:
+            a, b = "the first bundle", "the added one"
+        checks = (("motion plane", str(first.meta.get("plane", "image")),
+                   str(bundle.meta.get("plane", "image")),
+                   "species of one world move in one plane; build both from footage of "
+                   "the same kind (--plane)"),
+                  ("frame rate", float(first.fps), float(bundle.fps),
+                   "one world steps at one rate; rebuild one with vsprite build --fps"),
+                  ("blend-in frames", int(first.blend_frames), int(bundle.blend_frames),
+                   "rebuild one with the other's blend frames"))
+        for what, mine, theirs, fix in checks:
+            if mine != theirs:
+                raise VspriteError(f"{a} and {b} cannot share a world: {what} {mine} vs "
+                                   f"{theirs} ({fix})")
+        if (directions.shape != self.table_directions.shape
+                or not np.allclose(directions, self.table_directions, atol=1e-6)):
+            raise VspriteError(
+                f"{a} and {b} cannot share a world: their direction tables differ "
+                f"({len(self.table_directions)} vs {len(directions)} directions); build "
+                "both with the same directions")
+
+    def _join_tables(self) -> None:
+        """The kernels' tables: one bundle's own, or all bundles' tiles in one id
+        space (bundle ``b``'s tile ``i`` is ``_tile_base[b] + i``), each
+        bundle's costs scaled by ``sigma`` of the first over its own."""
+        parts = self._bundle_tables
+        sizes = np.array([len(t.velocity) for t in parts], np.int64)
+        self._tile_base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        sigma0 = float(self.bundle.sigma)
+        self._cost_scale = np.array([sigma0 / float(b.sigma) if float(b.sigma) > 0 else 1.0
+                                     for b in self._bundles], np.float64)
+        self._mirrored = np.concatenate([np.asarray(b.mirrored) for b in self._bundles])
+        if len(parts) == 1:
+            self._tables = parts[0]
+            return
+        edge_base = np.concatenate([[0], np.cumsum([len(t.edge_target) for t in parts])[:-1]])
+        offsets = np.concatenate([t.edge_offsets[:-1] + e for t, e in zip(parts, edge_base)]
+                                 + [[edge_base[-1] + len(parts[-1].edge_target)]])
+        offsets = np.ascontiguousarray(offsets, np.int64)
+        target = np.ascontiguousarray(np.concatenate(
+            [t.edge_target.astype(np.int64) + base for t, base in zip(parts, self._tile_base)]),
+            np.int32)
+        cost = np.ascontiguousarray(np.concatenate(
+            [t.edge_cost * np.float32(c) for t, c in zip(parts, self._cost_scale)]), np.float32)
+        future = np.ascontiguousarray(np.concatenate(
+            [t.future * np.float32(c) for t, c in zip(parts, self._cost_scale)], axis=1),
+            np.float32)
+        free_future = np.ascontiguousarray(np.concatenate(
+            [t.free_future * np.float32(c) for t, c in zip(parts, self._cost_scale)]),
+            np.float32)
+        first = parts[0]
+        self._tables = K.Tables(
+            np.ascontiguousarray(np.concatenate([t.velocity for t in parts]), np.float32),
+            offsets, target, cost, first.directions, first.dir_bin, first.dir_inv_gap,
+            future, free_future,
+            *choice_tables(offsets, target, cost, future, free_future),
+            body_half=np.concatenate([t.body_half for t in parts]))
+
+    @property
+    def bundles(self) -> tuple[Bundle, ...]:
+        """The world's species, in :attr:`bundle_index` order (the first is
+        :attr:`bundle`); :meth:`add` with a new ``bundle`` appends to them.
+        ``Renderer(ctx, world.bundles)`` draws them all."""
+        return tuple(self._bundles)
+
+    @property
+    def bundle_index(self) -> np.ndarray:
+        """(n,) uint8 species of each sprite: its bundle in :attr:`bundles`
+        (read-only view; fixed when the sprite is added)."""
+        return self._view("bundle_index")
+
+    def _to_local(self, tiles: np.ndarray) -> np.ndarray:
+        """Tiles in the tables' id space to each sprite's own bundle's."""
+        if len(self._bundles) == 1:
+            return tiles
+        return _readonly(
+            (tiles - self._tile_base[self._arrays["bundle_index"][:self._n]]).astype(np.int32))
+
+    def _bundle_arg(self, bundle) -> int:
+        """``add``'s ``bundle``: an index into :attr:`bundles` or a Bundle (a new one
+        joins the world)."""
+        if bundle is None:
+            return 0
+        if isinstance(bundle, Bundle):
+            return self._attach(bundle)
+        if isinstance(bundle, (int, np.integer)) and not isinstance(bundle, bool):
+            if not 0 <= int(bundle) < len(self._bundles):
+                raise VspriteError(f"bundle {int(bundle)} is outside this world's "
+                                   f"0..{len(self._bundles) - 1}")
+            return int(bundle)
+        raise VspriteError(f"bundle must be an engine.Bundle or an index into "
+                           f"world.bundles, got {type(bundle).__name__}")
 
     def __len__(self) -> int:
         return self._n
@@ -263,8 +462,9 @@ class World:
 
     @property
     def sprite(self) -> np.ndarray:
-        """(n,) int32 current sprite (tile) index of each sprite (read-only view)."""
-        return self._view("sprite")
+        """(n,) int32 current sprite (tile) index of each sprite, in its own
+        bundle (:attr:`bundle_index`; read-only)."""
+        return self._to_local(self._view("sprite"))
 
     @property
     def goal(self) -> np.ndarray:
@@ -324,7 +524,7 @@ class World:
     @property
     def mirrored(self) -> np.ndarray:
         """(n,) uint8 whether each sprite's current tile is a mirrored copy."""
-        return self.bundle.mirrored[self.sprite]
+        return self._mirrored[self._arrays["sprite"][:self._n]]
 
     @property
     def stats(self) -> dict:
@@ -333,6 +533,12 @@ class World:
                 "clamps": int(self._arrays["clamps"][:self._n].sum())}
 
     # ------------------------------------------------------------- settings
+
+    @property
+    def identity(self) -> str:
+        """Who a played creature is (``"free"``, ``"similar"``, ``"character"``;
+        engine.sim._identity). Fixed at construction: it picks the tables."""
+        return self._identity.mode
 
     @property
     def temperature(self) -> float:
@@ -362,9 +568,14 @@ class World:
     def last_transitions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The last step's transitions: ``(from, to, cost)``, each (n,), the tile
         each sprite left, the tile it shows now and the edge's ``edge_cost``
-        (read-only views; a sprite that has not stepped shows ``from == to``
-        and cost 0)."""
-        return self._view("came_from"), self._view("sprite"), self._view("cost")
+        (read-only; tiles of each sprite's own bundle, costs in its own units;
+        a sprite that has not stepped shows ``from == to`` and cost 0)."""
+        if len(self._bundles) == 1:
+            return self._view("came_from"), self._view("sprite"), self._view("cost")
+        unscale = (1.0 / self._cost_scale)[self._arrays["bundle_index"][:self._n]]
+        cost = _readonly((self._arrays["cost"][:self._n] * unscale).astype(np.float32))
+        return (self._to_local(self._view("came_from")), self._to_local(self._view("sprite")),
+                cost)
 
     def record_transitions(self, on: bool = True) -> None:
         """Start (clearing any earlier record) or stop keeping every step's
@@ -509,14 +720,8 @@ class World:
         half = np.minimum(0.5 * self.body_size, 0.5 * (hi - lo))
         return lo + half, hi - half
 
-    @property
-    def wall_margin(self) -> float:
-        """Distance from a wall at which the steering away from it begins."""
-        return self._params[K.P_WALL_MARGIN]
-
-    @wall_margin.setter
-    def wall_margin(self, value: float) -> None:
-        self._params[K.P_WALL_MARGIN] = _nonnegative("wall_margin", value)
+    wall_margin = _Setting(K.P_WALL_MARGIN, """
+    Distance from a wall at which the steering away from it begins.""")
 
     @property
     def wall_slide(self) -> bool:
@@ -531,82 +736,40 @@ class World:
     def wall_slide(self, value: bool) -> None:
         self._params[K.P_SLIDE] = 1.0 if value else 0.0
 
-    @property
-    def wall_gain(self) -> float:
-        """Weight of the wall term at the wall (1 balances a unit goal there)."""
-        return self._params[K.P_WALL_GAIN]
+    wall_gain = _Setting(K.P_WALL_GAIN, """
+    Weight of the wall term at the wall (1 balances a unit goal there).""")
 
-    @wall_gain.setter
-    def wall_gain(self, value: float) -> None:
-        self._params[K.P_WALL_GAIN] = _nonnegative("wall_gain", value)
+    wall_look = _Setting(K.P_WALL_LOOK, """
+    Walls are felt where a sprite will be this many steps ahead at its
+    present heading (default: the blend-in frames plus 15): time to turn.""")
 
-    @property
-    def wall_look(self) -> float:
-        """Walls are felt where a sprite will be this many steps ahead at its
-        present heading (default: the blend-in frames plus 15): time to turn."""
-        return self._params[K.P_WALL_LOOK]
+    obstacle_margin = _Setting(K.P_OBST_MARGIN, """
+    Distance from an obstacle's rim at which sprites start to avoid it.""")
 
-    @wall_look.setter
-    def wall_look(self, value: float) -> None:
-        self._params[K.P_WALL_LOOK] = _nonnegative("wall_look", value)
+    obstacle_gain = _Setting(K.P_OBST_GAIN, """
+    Weight of the obstacle term at an obstacle's rim.""")
 
-    @property
-    def obstacle_margin(self) -> float:
-        """Distance from an obstacle's rim at which sprites start to avoid it."""
-        return self._params[K.P_OBST_MARGIN]
+    goal_epsilon = _Setting(K.P_GOAL_EPS, """
+    Combined goals shorter than this mean free play.""")
 
-    @obstacle_margin.setter
-    def obstacle_margin(self, value: float) -> None:
-        self._params[K.P_OBST_MARGIN] = _nonnegative("obstacle_margin", value)
+    heading_keep = _Setting(K.P_HEADING_KEEP, """
+    Heading smoothing, 0..1 (default 0.8): each step the smoothed
+    :attr:`heading` keeps this share of itself and takes the rest from the
+    chosen sprite's velocity. The walls look ahead along it, and the trim
+    compares the goal with it.""", _fraction)
 
-    @property
-    def obstacle_gain(self) -> float:
-        """Weight of the obstacle term at an obstacle's rim."""
-        return self._params[K.P_OBST_GAIN]
+    heading_trim = _Setting(K.P_TRIM_GAIN, """
+    Gain of the heading trim (0 turns it off): how fast the lookup angle
+    between two direction tables is corrected so that the mean heading matches
+    a goal between the compass directions.""")
 
-    @obstacle_gain.setter
-    def obstacle_gain(self, value: float) -> None:
-        self._params[K.P_OBST_GAIN] = _nonnegative("obstacle_gain", value)
+    idle_radius = _Setting(K.P_IDLE_R, """
+    Mouse control: within this distance of the pointer a sprite idles on
+    the free-play table (default: half a billboard).""")
 
-    @property
-    def goal_epsilon(self) -> float:
-        """Combined goals shorter than this mean free play."""
-        return self._params[K.P_GOAL_EPS]
-
-    @goal_epsilon.setter
-    def goal_epsilon(self, value: float) -> None:
-        self._params[K.P_GOAL_EPS] = _nonnegative("goal_epsilon", value)
-
-    @property
-    def heading_trim(self) -> float:
-        """Gain of the heading trim (0 turns it off): how fast the lookup angle
-        between two direction tables is corrected so that the mean heading matches
-        a goal between the compass directions."""
-        return self._params[K.P_TRIM_GAIN]
-
-    @heading_trim.setter
-    def heading_trim(self, value: float) -> None:
-        self._params[K.P_TRIM_GAIN] = _nonnegative("heading_trim", value)
-
-    @property
-    def idle_radius(self) -> float:
-        """Mouse control: within this distance of the pointer a sprite idles on
-        the free-play table (default: half a billboard)."""
-        return self._params[K.P_IDLE_R]
-
-    @idle_radius.setter
-    def idle_radius(self, value: float) -> None:
-        self._params[K.P_IDLE_R] = _nonnegative("idle_radius", value)
-
-    @property
-    def resume_radius(self) -> float:
-        """Mouse control: an idling sprite steers for the pointer again once it is
-        farther than this (default: one billboard)."""
-        return self._params[K.P_RESUME_R]
-
-    @resume_radius.setter
-    def resume_radius(self, value: float) -> None:
-        self._params[K.P_RESUME_R] = _nonnegative("resume_radius", value)
+    resume_radius = _Setting(K.P_RESUME_R, """
+    Mouse control: an idling sprite steers for the pointer again once it is
+    farther than this (default: three quarters of a billboard).""")
 
     @property
     def flocking(self) -> FlockSettings:
@@ -620,6 +783,9 @@ class World:
         for name, value in changes.items():
             if not hasattr(new, name):
                 raise VspriteError(f"unknown flocking setting {name!r}")
+            if name == "species":
+                setattr(new, name, str(value))
+                continue
             setattr(new, name, int(value) if name == "every" and float(value).is_integer()
                     else float(value))
         new.check()
@@ -680,8 +846,12 @@ class World:
             raise VspriteError(f"sprite id {bad} is outside 0..{self._n - 1}")
         return arr
 
-    def _tile_indices(self, sprite, count) -> np.ndarray:
-        n_tiles = self.bundle.n_sprites
+    def _tile_indices(self, sprite, count, species) -> np.ndarray:
+        """Tile indices of each sprite's own bundle (``species``: (count,) bundle
+        indices), range-checked, in the tables' id space."""
+        sizes = np.array([b.n_sprites for b in self._bundles], np.int64)
+        species = np.broadcast_to(np.asarray(species, np.int64), (count,))
+        n_tiles = sizes[species]
         arr = np.asarray(sprite)
         if arr.dtype.kind not in "iu":
             raise VspriteError(f"sprite (tile) indices must be integers, got {arr.dtype}")
@@ -689,10 +859,12 @@ class World:
             arr = np.broadcast_to(arr, (count,)).astype(np.int64)
         except ValueError:
             raise VspriteError(f"sprite indices must be one index or {count}") from None
-        if arr.size and (arr.min() < 0 or arr.max() >= n_tiles):
-            bad = arr[(arr < 0) | (arr >= n_tiles)][0]
-            raise VspriteError(f"sprite index {bad} is outside the bundle's 0..{n_tiles - 1}")
-        return arr.astype(np.int32)
+        outside = (arr < 0) | (arr >= n_tiles)
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise VspriteError(f"sprite index {arr[k]} is outside the bundle's "
+                               f"0..{n_tiles[k] - 1}")
+        return (arr + self._tile_base[species]).astype(np.int32)
 
     def _positions(self, position, count) -> np.ndarray:
         try:
@@ -718,7 +890,7 @@ class World:
         return np.clip(pos.astype(np.float32), self._lo32, self._hi32)
 
     def add(self, count: int = 1, position=None, controller="free", sprite=None,
-            role="prey", scale=1.0) -> np.ndarray:
+            role="prey", scale=1.0, bundle=None) -> np.ndarray:
         """Add ``count`` sprites; return their ids.
 
         Parameters
@@ -731,11 +903,17 @@ class World:
         controller : Controller, str or int
             Initial controller of all of them (see :class:`Controller`).
         sprite : int or array_like of int, optional
-            Starting sprite (tile) index; default: drawn from the world's seed.
+            Starting sprite (tile) index of their bundle; default: drawn from the
+            world's seed.
         role : Role or str
             Flocking role, ``"prey"`` (default) or ``"predator"``.
         scale : float or array_like
             Size relative to the footage; the billboard and the speed scale with it.
+        bundle : int or Bundle, optional
+            Their species: an index into :attr:`bundles` (default 0, the first),
+            or a Bundle, which joins the world's species if it is new (it must
+            agree with the first on plane, frame rate, blend-in frames and
+            table directions).
 
         Returns
         -------
@@ -747,11 +925,14 @@ class World:
             raise VspriteError("cannot add a negative number of sprites")
         mode = Controller.parse(controller)
         role = Role.parse(role)
+        species = self._bundle_arg(bundle)
+        own = self._bundles[species]
         pos = self._spawn_positions(count) if position is None else self._positions(position, count)
         if sprite is None:
-            start = self._spawn_rng.integers(0, self.bundle.n_sprites, count).astype(np.int32)
+            start = (self._spawn_rng.integers(0, own.n_sprites, count)
+                     + self._tile_base[species]).astype(np.int32)
         else:
-            start = self._tile_indices(sprite, count)
+            start = self._tile_indices(sprite, count, species)
         try:
             scale = np.broadcast_to(np.asarray(scale, np.float64), (count,))
         except ValueError:
@@ -771,13 +952,14 @@ class World:
         a["blend"][ids] = 0
         a["sector"][ids] = -1
         a["rng"][ids] = K.seed_states(self.seed, ids)
-        a["heading"][ids] = self.bundle.velocity[start] * scale[:, None]
+        a["heading"][ids] = self._tables.velocity[start] * scale[:, None]
         a["scale"][ids] = scale
         a["scripted_goal"][ids] = 0
         a["clamps"][ids] = 0
         a["trim"][ids] = 0
         a["flock_goal"][ids] = 0
         a["flock_phase"][ids] = ids % self._flock.every
+        a["bundle_index"][ids] = species
         a["came_from"][ids] = start
         a["cost"][ids] = 0
         a["recent"][ids] = -1
@@ -819,7 +1001,8 @@ class World:
     def set_sprite(self, ids, sprite) -> None:
         """Jump sprites ``ids`` to sprite (tile) index ``sprite`` (range-checked)."""
         ids = self._ids(ids)
-        self._arrays["sprite"][ids] = self._tile_indices(sprite, len(ids))
+        self._arrays["sprite"][ids] = self._tile_indices(
+            sprite, len(ids), self._arrays["bundle_index"][ids])
 
     def set_position(self, ids, position) -> None:
         """Move sprites ``ids`` to world ``position`` at once (no interpolation)."""
@@ -938,6 +1121,7 @@ class World:
         p[K.P_FLOCK_EVERY] = f.every
         p[K.P_USE_GRID] = 1.0 if self._any_flock else 0.0
         p[K.P_HAS_PRED] = 1.0 if self._any_predator else 0.0
+        p[K.P_APART] = 1.0 if f.species == "apart" and len(self._bundles) > 1 else 0.0
         if not self._any_flock:
             return
         reach = max(f.neighbour_radius, f.separation_radius)
@@ -954,19 +1138,19 @@ class World:
         p[K.P_GRID_RING] = math.ceil(reach / cell - 1e-9)
         total = int(cells.prod())
         if total != self._grid_cells:
-            self._grid = (np.zeros(total + 1, np.int32),) + self._grid[1:]
+            self._grid = self._grid._replace(cell_start=np.zeros(total + 1, np.int32))
             self._grid_cells = total
         # Strips: per grid row, the first slot of each column and the end.
-        if self._grid[6].shape != (cells[1], cells[0] + 1):
-            self._grid = (self._grid[:6] + (np.zeros((cells[1], cells[0] + 1), np.int32),)
-                          + self._grid[7:])
+        if self._grid.strip_start.shape != (cells[1], cells[0] + 1):
+            self._grid = self._grid._replace(
+                strip_start=np.zeros((cells[1], cells[0] + 1), np.int32))
         # A strip holds 2 * ring + 1 grid rows; zeros (finite) in the slack that
         # the flocking blocks read past a strip's end.
         strip_slots = ((2 * int(p[K.P_GRID_RING]) + 1) * self._capacity
                        + K.STRIP_COPY * int(cells[1]) + K.FLOCK_LANES)
-        if not self._any_predator and self._grid[7].shape[1] < strip_slots:
-            self._grid = (self._grid[:7] + (np.zeros((4, strip_slots), np.float32),)
-                          + self._grid[8:])
+        if not self._any_predator and self._grid.strips.shape[1] < strip_slots:
+            self._grid = self._grid._replace(
+                strips=np.zeros((K.SNAPSHOT_ROWS, strip_slots), np.float32))
 
     def step(self, steps: int = 1) -> None:
         """Advance every sprite by ``steps`` simulation steps (frames of the footage).
@@ -985,11 +1169,11 @@ class World:
         self._prepare()
         parallel = self._n >= PARALLEL_MIN_SPRITES if self.parallel is None else self.parallel
         if parallel:
-            K.run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
+            run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
                                  self._tables, self._obstacles, self._grid,
                                  numba.get_num_threads(), self._memory)
         else:
-            K.run_steps_serial(self.steps, steps, self._n, self._params, self._state,
+            run_steps_serial(self.steps, steps, self._n, self._params, self._state,
                                self._tables, self._obstacles, self._grid, self._memory)
         self.steps += steps
         if self._log is not None:
@@ -1043,19 +1227,20 @@ class World:
         return out
 
     def __repr__(self):
-        return (f"<World {self._n} sprites, plane {self.plane}, bounds "
+        species = f" of {len(self._bundles)} bundles" if len(self._bundles) > 1 else ""
+        return (f"<World {self._n} sprites{species}, plane {self.plane}, bounds "
                 f"{self._lo.tolist()}..{self._hi.tolist()}>")
 
 
-def _kernel_tables(bundle: Bundle, directions, direction_cost, value_direction) -> tuple:
-    """The bundle's tables in the layout the step kernel reads.
+def _kernel_tables(bundle: Bundle, directions, direction_cost, value_direction) -> K.Tables:
+    """The bundle's tables in the layout the step kernel reads (``_contract.Tables``).
 
     ``future[n, j, d]`` is the part of ``F^n_d[i->j]`` that depends on the target
     ``j`` only (FORMAT.md): ``direction_cost[d, j] + alpha * value_direction[d, 0, j]``
     for ``n = 0`` and ``alpha * value_direction[d, n-1, j]`` for ``n >= 1``;
     ``free_future[j] = alpha * value_free[j]``. With the direction last, the two
     directions an interpolation needs sit side by side in memory. Last come the
-    greedy choice's tables (``_kernels.choice_tables``).
+    greedy choice's tables (``_choice.choice_tables``), then half a billboard.
     """
     alpha = np.float64(bundle.alpha)
     value = np.asarray(value_direction, np.float64)                 # (D, L, N)
@@ -1077,17 +1262,15 @@ def _kernel_tables(bundle: Bundle, directions, direction_cost, value_direction) 
     edge_cost = np.ascontiguousarray(bundle.edge_cost, np.float32)
     future = np.ascontiguousarray(future)
     free_future = np.ascontiguousarray(alpha * bundle.value_free.astype(np.float64), np.float32)
-    return (
-        np.ascontiguousarray(bundle.velocity, np.float32),
-        edge_offsets,
-        edge_target,
-        edge_cost,
-        directions,
-        dir_bin.astype(np.int32),
-        (1.0 / gap).astype(np.float64),
-        np.ascontiguousarray(future),
-        free_future,
-    ) + K.choice_tables(edge_offsets, edge_target, edge_cost, future, free_future)
+    choice_w, choice_e, free_best = choice_tables(edge_offsets, edge_target, edge_cost, future,
+                                                  free_future)
+    return K.Tables(
+        velocity=np.ascontiguousarray(bundle.velocity, np.float32),
+        edge_offsets=edge_offsets, edge_target=edge_target, edge_cost=edge_cost,
+        directions=directions, dir_bin=dir_bin.astype(np.int32),
+        dir_inv_gap=(1.0 / gap).astype(np.float64), future=future, free_future=free_future,
+        choice_w=choice_w, choice_e=choice_e, free_best=free_best,
+        body_half=np.array([0.5 * bundle.tile_size / bundle.tile_scale], np.float64))
 
 
 def _inner_float32(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1101,9 +1284,3 @@ def _inner_float32(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarr
     # A box thinner than one float32 step keeps a single value.
     return lo32, np.maximum(hi32, lo32)
 
-
-def _nonnegative(name, value) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0):
-        raise VspriteError(f"{name} must be finite and >= 0, got {value!r}")
-    return value

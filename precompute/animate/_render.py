@@ -109,7 +109,7 @@ def frame_schedule(plan, fps: float | None = None):
 
 def render_frames(plan, ctx=None, fps=None, progress: bool | None = None):
     """Yield the rendered frames of a plan as ``(H, W, 3)`` uint8 arrays."""
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     from engine.render import Renderer, create_headless_context
 

@@ -16,7 +16,8 @@ typical use:
   vsprite play hamster.vsb --control mouse      # the hamster follows the mouse
   vsprite play                                  # the fish that ships with vsprite
 
-run `vsprite COMMAND --help` for the options of one command.
+run `vsprite COMMAND --help` for the options of one command. Every command takes
+-q (no progress or notes), --version, and an optional -o named after its input.
 """
 
 #: Modules defining one subcommand each, in the order `vsprite --help` lists them.
@@ -34,13 +35,18 @@ OFFLINE_COMMANDS = (
 )
 
 
+def make_parser():
+    """The ``vsprite`` parser with every subcommand (tests walk it for the conventions)."""
+    from engine.cli import ENGINE_COMMANDS, build_parser
+
+    modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
+    return build_parser("vsprite", DESCRIPTION, modules)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     with _StartupInterrupt() as startup:
-        from engine.cli import ENGINE_COMMANDS, build_parser
-
-        modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
-        parser = build_parser("vsprite", DESCRIPTION, modules)
+        parser = make_parser()
     if startup.interrupted:
         print("vsprite: interrupted; nothing was written", file=sys.stderr)
         return 130

@@ -32,7 +32,8 @@ def register(subparsers):
     p.add_argument("scene", help="scene file (.toml)")
     p.add_argument("-o", "--output", metavar="OUT",
                    help="rendered animation: .mp4 (or .mov/.mkv/.webm), .gif, or a folder "
-                        "for PNG frames")
+                        "for PNG frames (default, unless --plan or --report is given: "
+                        "./SCENE.mp4, named after the scene file)")
     p.add_argument("--plan", metavar="JSON",
                    help="also write each sprite's chosen sequence and positions")
     p.add_argument("--report", action="store_true",
@@ -78,16 +79,17 @@ def run(args):
     from dataclasses import replace
     from pathlib import Path
 
-    from engine.bundle import default_bundle_path, load_bundle
-    from engine.errors import VspriteError
+    from engine.bundle import load_bundle
     from engine.io import atomic_output, check_inputs_and_outputs, check_output_path
     from engine.io._video_writer import output_kind
     from precompute.animate import build_problem, load_scene, plan_scene, render_plan
 
+    from engine.cli._conventions import bundle_file, derived_output, result
+
     if not (args.output or args.plan or args.report):
-        raise VspriteError("nothing to do: give -o OUT, --plan JSON or --report")
+        args.output = str(derived_output(args.scene, ".mp4", here=True))
     overrides = _overrides(args)
-    bundle_path = default_bundle_path() if args.bundle == "default" else Path(args.bundle)
+    bundle_path = bundle_file(args.bundle)
     folder = bool(args.output) and output_kind(args.output) == "png"
     inputs = {"BUNDLE": bundle_path, "SCENE": args.scene}
     outputs = {"-o": args.output, "--plan": args.plan}
@@ -119,9 +121,8 @@ def run(args):
         sys.stdout.flush()
     if args.output:
         frames = render_plan(plan, args.output, progress=progress)
-        print(f"wrote {args.output}: {frames} frames, {len(scene.sprites)} sprite"
-              f"{'s' if len(scene.sprites) != 1 else ''}, cost {plan.stats['cost']:.4g}",
-              file=sys.stderr)
+        result(f"wrote {args.output}: {frames} frames, {len(scene.sprites)} sprite"
+               f"{'s' if len(scene.sprites) != 1 else ''}, cost {plan.stats['cost']:.4g}")
     return 0
 
 

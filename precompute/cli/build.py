@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "learn which sprite may follow which, and how to steer: .sprites -> .vsb bundle"
 
@@ -60,6 +59,18 @@ def add_build_options(parser: argparse.ArgumentParser) -> None:
               f"D[i+1,j]/2, larger = binomial over 2M frames (default {opts.window})")
     _add(group, "--top-k", type=bounded(1, 1000, integer=True), default=opts.top_k, metavar="K",
          help=f"candidate successors kept per sprite (default {opts.top_k})")
+    _add(group, "--exact", action="store_true",
+         help="score every pair of sprites at full resolution (the all-pairs product) "
+              "instead of a low-dimensional first pass with exact re-ranking: about 7x "
+              "slower at 30,000 sprites, the same candidates up to a recall of >= 0.99")
+    group = parser.add_argument_group("build: on a Dask cluster (pip install "
+                                      "'video-sprites[distributed]')")
+    _add(group, "--scheduler", metavar="ADDRESS", default=None,
+         help="compute the transition costs on the Dask cluster whose scheduler is at "
+              "ADDRESS (tcp://HOST:PORT); the bundle is the same as in-process")
+    _add(group, "--workers", type=bounded(1, 1024, integer=True), default=None, metavar="N",
+         help="compute the transition costs on a local Dask cluster of N worker processes "
+              "(default: in-process, no Dask)")
     group = parser.add_argument_group("build: graph")
     _add(group, "--keep-ratio", type=bounded(0, 1, low_open=True), default=opts.keep_ratio,
          metavar="R",
@@ -120,8 +131,12 @@ def options_from_args(args):
         local_window=args.local_window, keep_ratio=args.keep_ratio, sigma=args.sigma,
         power=args.power, alpha=args.alpha, directions=args.directions,
         blend_frames=args.blend_frames, delta=args.delta, still_speed=args.still_speed,
-        tolerance=args.tolerance, seed=args.seed, compress=args.compress)
+        tolerance=args.tolerance, seed=args.seed, compress=args.compress,
+        exact=getattr(args, "exact", False))
     options.check()
+    if options.exact and (getattr(args, "scheduler", None) or getattr(args, "workers", None)):
+        raise VspriteError("--exact runs in-process; --scheduler and --workers distribute "
+                           "the default candidate stage (leave out --exact)")
     return options
 
 
@@ -155,10 +170,13 @@ def build_from_args(args, sprites, source: str | None = None, command: str = "bu
     precompute.graph.BuiltBundle
         ``.meta``, ``.arrays``; ``.save(path)`` writes it atomically.
     """
-    from precompute.graph import build_bundle
+    from precompute.graph import build_bundle, cluster
 
-    return build_bundle(sprites, options_from_args(args), source=source,
-                        producer=producer_text(command, source or "sprites"))
+    options = options_from_args(args)
+    scheduler, workers = getattr(args, "scheduler", None), getattr(args, "workers", None)
+    with cluster(scheduler, workers) as chunks:
+        return build_bundle(sprites, options, source=source, map_chunks=chunks,
+                            producer=producer_text(command, source or "sprites"))
 
 
 #: Limits on what a bundle's metadata derives from the .sprites file and the
@@ -229,5 +247,5 @@ def run(args):
     built = build_from_args(args, sprites, source=str(source))
     check_derived(built.meta, source)
     built.save(output)
-    print(summary_line(built, output), file=sys.stderr)
+    print(summary_line(built, output))  # the result: stdout (messages go to stderr)
     return 0

@@ -87,8 +87,11 @@ def extract_from_args(args, input_path):
     """
     import sys
 
+    from engine.io import note
     from precompute.extract import extract_sprites
+    from precompute.footage import resolve_range
 
+    resolve_range(args, input_path)  # --start 12.5 / 1:02 / #300 -> frame numbers
     options = extract_options(args)
     sprites = extract_sprites(
         input_path, background=args.background, threshold=args.threshold,
@@ -100,8 +103,8 @@ def extract_from_args(args, input_path):
         producer=f"vsprite extract {input_path}")
     mirrored = int(sprites.meta.get("mirrored_sprites", 0))
     if str(sprites.meta.get("plane_evidence", "")).startswith("--plane auto"):
-        print(f"vsprite: {sprites.meta['plane_evidence']}", file=sys.stderr)
-    print(f"vsprite: {sprites.stats.summary(mirrored)}", file=sys.stderr)
+        note(sprites.meta["plane_evidence"])
+    note(sprites.stats.summary(mirrored))
     from precompute.extract import quality_warnings
 
     for line in quality_warnings(sprites):
@@ -115,21 +118,23 @@ def register(subparsers):
     p = subparsers.add_parser("extract", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help="video file, animated GIF, or folder of numbered images")
-    p.add_argument("-o", "--output", required=True, metavar="NAME.sprites",
-                   help="output sprites file")
+    p.add_argument("-o", "--output", default=None, metavar="NAME.sprites",
+                   help="output sprites file (default: the input name with .sprites, "
+                        "beside it)")
     add_extract_options(p)
     p.set_defaults(func=run)
 
 
 def run(args):
-    import sys
-
+    from engine.cli._conventions import derived_output, result
     from engine.io import check_inputs_and_outputs, check_output_path
     from precompute.extract import save_sprites
 
+    if args.output is None:
+        args.output = str(derived_output(args.input, ".sprites"))
     check_inputs_and_outputs({"VIDEO": args.input}, {"-o": args.output})
     check_output_path(args.output)  # before minutes of work, not after
     sprites = extract_from_args(args, args.input)
     save_sprites(args.output, sprites.meta, sprites.arrays())
-    print(f"wrote {args.output}", file=sys.stderr)
+    result(f"wrote {args.output}")
     return 0

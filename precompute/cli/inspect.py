@@ -16,7 +16,8 @@ DESCRIBERS = {
 
 def register(subparsers):
     p = subparsers.add_parser("inspect", help=HELP, description=HELP)
-    p.add_argument("file", help="a .sprites, .vsb or .vtx file")
+    p.add_argument("file", help="a .sprites, .vsb or .vtx file, or 'default' (the fish "
+                                "bundle that ships with vsprite)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--sheet", metavar="PNG",
                    help="(sprites, bundle) write a contact sheet of sample sprites with "
@@ -32,8 +33,10 @@ def register(subparsers):
 def run(args):
     from engine.bundle import file_kind
     from engine.errors import VspriteError
+    from engine.cli._conventions import bundle_file
     from engine.io import check_inputs_and_outputs
 
+    args.file = str(bundle_file(args.file))  # 'default': the fish that ships
     check_inputs_and_outputs({"FILE": args.file}, {"--sheet": args.sheet, "--plots": args.plots})
     if args.sheet is not None:
         check_sheet_path(args.sheet)

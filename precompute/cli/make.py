@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "footage -> sprite bundle in one go (vsprite extract, then vsprite build)"
 
@@ -11,13 +10,19 @@ DESCRIPTION = f"""\
 {HELP}.
 
 Accepts every option of `vsprite extract` and of `vsprite build`; see their --help.
+
+input: a video file (.mp4 .mov .mkv .avi .webm ... anything FFmpeg reads), an
+animated GIF, or a folder of numbered images (frame_0001.png, ...).
+
+example:  vsprite make hamster.mp4 --mirror     # writes hamster.vsb beside it
 """
 
 
 def register(subparsers):
     p = subparsers.add_parser("make", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("video", help="footage of the creature (a video file)")
+    p.add_argument("video", help="footage of the creature: a video file (any format FFmpeg "
+                                 "reads), an animated GIF, or a folder of numbered images")
     p.add_argument("-o", "--output", metavar="VSB",
                    help="output bundle (default: the video name with .vsb)")
     p.add_argument("--keep-sprites", metavar="SPRITES",
@@ -62,5 +67,5 @@ def run(args):
     built = build_from_args(args, sprites, source=str(video), command="make")
     check_derived(built.meta, video)
     built.save(output)
-    print(summary_line(built, output), file=sys.stderr)
+    print(summary_line(built, output))  # the result: stdout (messages go to stderr)
     return 0

@@ -13,9 +13,10 @@ def register(subparsers):
     for name in sorted(SCENES):
         scene = SCENES[name]
         sp = scenes.add_parser(name, help=scene.help, description=scene.help)
-        sp.add_argument("-o", "--output", required=True,
-                        help="output video (.mp4, .gif, or a folder name for PNGs); the "
-                             "ground truth goes beside it as NAME.truth.npz")
+        sp.add_argument("-o", "--output", default=None,
+                        help=f"output video (.mp4, .gif, or a folder name for PNGs); the "
+                             f"ground truth goes beside it as NAME.truth.npz (default: "
+                             f"./{name}.mp4)")
         scene.add_arguments(sp)
         sp.set_defaults(func=run)
     p.set_defaults(func=_no_scene, synth_parser=p)
@@ -27,17 +28,18 @@ def _no_scene(args):
 
 
 def run(args):
-    import sys
-
     from assets.synth import SCENES
     from assets.synth._truth import truth_path_for
     from engine.io import check_inputs_and_outputs, check_output_path
+    from engine.cli._conventions import derived_output, result
     from engine.io._video_writer import output_kind
 
+    if args.output is None:
+        args.output = str(derived_output(args.scene, ".mp4", here=True))
     folder = output_kind(args.output) == "png"
     check_inputs_and_outputs({}, {"-o": args.output, "ground truth": truth_path_for(args.output)},
                              folders=("-o",) if folder else ())
     check_output_path(args.output, directory=folder)  # a folder of the user's is refused
     video, truth = SCENES[args.scene].run(args)
-    print(f"wrote {video} and {truth}", file=sys.stderr)
+    result(f"wrote {video} and {truth}")
     return 0

@@ -45,9 +45,10 @@ def register(subparsers):
     p = subparsers.add_parser("texture", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("video", help="the clip (a video file, an animated GIF or a folder of images)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT",
+    p.add_argument("-o", "--output", default=None, metavar="OUT",
                    help="output: .mp4 (or .mov .mkv .avi .webm), .gif, a folder name for "
-                        "PNGs, or NAME.vtx with --save-graph")
+                        "PNGs, or NAME.vtx with --save-graph (default: beside the input, "
+                        "NAME-MODE.mp4, or NAME.vtx with --save-graph)")
     p.add_argument("--mode", choices=("random", "loop", "symmetric", "hybrid"),
                    default="random", help="playback mode (default random)")
     p.add_argument("--save-graph", action="store_true",
@@ -144,7 +145,7 @@ def options_from_args(args):
 def read_clip(footage, progress: bool | None = None):
     """All frames of an opened clip as one ``(N, H, W, 3)`` uint8 array."""
     import numpy as np
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     total = footage.frame_count
     frames = [rgb for _, rgb in tqdm(footage.frames(prefetch=8), total=total, desc="reading",
@@ -166,7 +167,12 @@ def run(args):
     from precompute.footage import footage_from_args
     from precompute.texture import analyse, build_texture, output_sequence, write_video
 
+    from engine.cli._conventions import derived_output
+
     options = options_from_args(args)
+    if args.output is None:
+        suffix = ".vtx" if args.save_graph else f"-{args.mode}.mp4"
+        args.output = str(derived_output(args.video, suffix))
     output = args.output
     save_graph = args.save_graph or Path(output).suffix.lower() == ".vtx"
     if save_graph:

@@ -17,6 +17,13 @@ Sprites: streaming top-k (never holds N x N)
     ``k`` local-minimum successors of every sprite by the windowed cost
     ``C[i -> j] = sum_k w_k D[i+1+k, j+k]`` (two-tap for ``half_width = 1``).
 
+Sprites: candidates without the product (the default of ``vsprite build``)
+    :func:`fast_transition_topk` (same arguments) -> the same :class:`Candidates`
+    from a low-dimensional lower bound (principal directions of the tiles plus
+    the residual norm) and exact costs of the candidates only; recall of the
+    exact top-k >= 0.99 (see ``_candidates.py``). Chunks of rows are independent:
+    :func:`prepare_candidates` then :func:`candidate_chunk` per row range.
+
 Chosen pairs (no matrix)
     :func:`pair_distances` ``(features, first, second)`` -> ``D[first[k], second[k]]``
     (float64, pixel differences summed exactly in integers; the same ``D`` as
@@ -75,6 +82,8 @@ _LAZY = {
     "Candidates": "._topk", "transition_topk": "._topk", "topk_from_matrix": "._topk",
     "distance_matrix": "._topk", "block_rows_for": "._topk",
     "DEFAULT_BLOCK_BUDGET": "._topk",
+    "fast_transition_topk": "._candidates", "candidate_chunk": "._candidates",
+    "prepare_candidates": "._candidates",
     "pair_distances": "._pairs", "successor_distances": "._pairs",
     "binomial_weights": "._window", "run_bounds": "._window", "window_filter": "._window",
     "transition_cost_matrix": "._window",

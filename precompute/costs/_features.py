@@ -76,6 +76,17 @@ class TileFeatures:
             np.zeros(self._extras.shape[1])
         return np.concatenate([mean, extra_mean]).astype(np.float32)
 
+    def __getstate__(self):
+        # ``_flat`` is a view of ``images``: pickled, it would be a second copy
+        # (a Dask worker would receive the tiles twice).
+        state = dict(self.__dict__)
+        del state["_flat"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._flat = self.images.reshape(self.n, -1)
+
     @property
     def nbytes_per_row(self) -> int:
         return 4 * self.dim

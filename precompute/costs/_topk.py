@@ -157,7 +157,7 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
     cache = _BlockCache(features, budget, rows + 2 * halo)
     pairs = list(_block_pairs(n, rows))
 
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     row_block = (None, None, None, None)
     for i0, i1, j0, j1 in tqdm(pairs, desc="transition costs", unit="block",
@@ -224,7 +224,7 @@ def distance_matrix(features: TileFeatures, block_rows: int | None = None,
     out = np.empty((n, n), dtype=np.float32)
     cache = _BlockCache(features, budget, rows)
 
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     row_start, xi, ni = None, None, None
     for i0, i1, j0, j1 in tqdm(list(_block_pairs(n, rows)), desc="distances", unit="block",
@@ -244,7 +244,7 @@ def distance_matrix(features: TileFeatures, block_rows: int | None = None,
 # The kernels called between SGEMMs run serially on purpose: numba's OpenMP
 # threads, spinning after a parallel region, stall the BLAS threads (and the
 # reverse), which cost ~10 ms per switch on a 2-core machine.
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gram_to_distance(gram, norm_r, norm_c, r0, c0):
     """In place: ``gram[a, b] <- sqrt(max(|x_a|^2 + |y_b|^2 - 2 x_a.y_b, 0))``."""
     nr, nc = gram.shape
@@ -257,10 +257,14 @@ def _gram_to_distance(gram, norm_r, norm_c, r0, c0):
                 gram[a, b] = np.sqrt(d2) if d2 > 0.0 else 0.0
 
 
-@njit(cache=True)
-def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c):
-    """Offer candidates ``j in tgt_lo:tgt_hi`` of row ``i`` (costs ``buf[j - a]``)."""
+@njit(cache=True, nogil=True)
+def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c, row0=0):
+    """Offer candidates ``j in tgt_lo:tgt_hi`` of row ``i`` (costs ``buf[j - a]``).
+
+    Row ``i``'s list is ``best_t[i - row0]`` (``row0 > 0``: lists of a row range).
+    """
     k = best_t.shape[1]
+    i_row = i - row0
     # A run end has no zero-cost successor to rule out the jumps just behind it:
     # exclude them directly (``back_lo:i``; empty for every other node).
     back_lo = max(i + 1 - local, start[i]) if end[i] == i + 1 else i
@@ -268,8 +272,8 @@ def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c):
         c = buf[j - a]
         if j == i or not np.isfinite(c) or back_lo <= j < i:
             continue
-        worst_c = best_c[i, k - 1]
-        worst_t = best_t[i, k - 1]
+        worst_c = best_c[i_row, k - 1]
+        worst_t = best_t[i_row, k - 1]
         if c > worst_c or (c == worst_c and worst_t >= 0 and j >= worst_t):
             continue
         lo = max(j - local, start[j])
@@ -286,20 +290,20 @@ def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c):
             continue
         p = k - 1
         while p > 0:
-            pc = best_c[i, p - 1]
-            pt = best_t[i, p - 1]
+            pc = best_c[i_row, p - 1]
+            pt = best_t[i_row, p - 1]
             if pc < c or (pc == c and 0 <= pt < j):
                 break
-            best_c[i, p] = pc
-            best_t[i, p] = pt
+            best_c[i_row, p] = pc
+            best_t[i_row, p] = pt
             p -= 1
-        best_c[i, p] = c
-        best_t[i, p] = j
+        best_c[i_row, p] = c
+        best_t[i_row, p] = j
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _merge_block(dist, r0, c0, src_lo, src_hi, tgt_lo, tgt_hi, start, end, w, m, local,
-                 best_t, best_c):
+                 best_t, best_c, row0=0):
     """Windowed costs of sources ``src_lo:src_hi`` to targets ``tgt_lo:tgt_hi``.
 
     ``dist[s - r0, q - c0] = D[s, q]``; the block covers the halo the windows and
@@ -326,7 +330,7 @@ def _merge_block(dist, r0, c0, src_lo, src_hi, tgt_lo, tgt_hi, start, end, w, m,
                 acc += w[t] * dist[s - r0, q - c0]
                 wsum += w[t]
             buf[j - a] = acc / wsum if wsum > 0.0 else np.inf
-        _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c)
+        _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c, row0)
 
 
 @njit(cache=True, parallel=True)

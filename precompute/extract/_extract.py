@@ -148,7 +148,7 @@ class ExtractStats:
 
 
 def _progress(iterable, total, desc, enabled):
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     return tqdm(iterable, total=total, desc=desc, unit="frame", disable=None if enabled else True,
                 leave=False, dynamic_ncols=True)

@@ -13,9 +13,9 @@ Commands that read footage share :func:`add_footage_options` /
 
 from engine._lazy import lazy_exports
 
-from ._options import add_footage_options, footage_from_args
+from ._options import add_footage_options, footage_from_args, resolve_range
 
-__all__ = ["add_footage_options", "footage_from_args", "open_footage", "Footage",
+__all__ = ["add_footage_options", "footage_from_args", "resolve_range", "open_footage", "Footage",
            "IMAGE_SUFFIXES"]
 
 

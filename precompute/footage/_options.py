@@ -9,22 +9,42 @@ def add_footage_options(parser) -> None:
     The positional input is the caller's. Read the options back with
     :func:`footage_from_args`.
     """
-    from engine.cli._types import frame_number, frame_rate
+    from engine.cli._conventions import time_position
+    from engine.cli._types import frame_rate
 
     g = parser.add_argument_group("footage", "input: a video (any format FFmpeg reads), "
                                              "an animated GIF, or a folder of numbered images")
-    g.add_argument("--start", type=frame_number, default=None, metavar="FRAME",
-                   help="first frame to read (frames count from 0)")
-    g.add_argument("--end", type=frame_number, default=None, metavar="FRAME",
-                   help="stop before this frame (exclusive)")
+    g.add_argument("--start", type=time_position, default=None, metavar="TIME",
+                   help="where to start reading: seconds (12.5), [HH:]MM:SS.s (1:02.5) "
+                        "or a frame number after '#' (#300, frames count from 0)")
+    g.add_argument("--end", type=time_position, default=None, metavar="TIME",
+                   help="where to stop reading (exclusive), written as --start")
     g.add_argument("--fps", type=frame_rate, default=None,
                    help="frame rate of the footage (default: the video's own; 30 for "
                         "image folders)")
+
+
+def resolve_range(args, path) -> None:
+    """Turn ``args.start``/``args.end`` (seconds, timecodes or ``#FRAME``) into frame
+    numbers, at the footage's frame rate (``--fps``, or read from ``path``)."""
+    from engine.cli._conventions import TimePosition, frame_range
+
+    start, end = getattr(args, "start", None), getattr(args, "end", None)
+    if not any(isinstance(v, TimePosition) for v in (start, end)):
+        return
+    fps = getattr(args, "fps", None)
+    if fps is None and any(isinstance(v, TimePosition) and v.frame is None
+                           for v in (start, end)):
+        from ._open import open_footage
+
+        fps = open_footage(path).fps
+    args.start, args.end = frame_range(start, end, fps or 1.0)
 
 
 def footage_from_args(args, path):
     """Open ``path`` with the options :func:`add_footage_options` added."""
     from ._open import open_footage
 
+    resolve_range(args, path)
     return open_footage(path, start=getattr(args, "start", None), end=getattr(args, "end", None),
                         fps=getattr(args, "fps", None))

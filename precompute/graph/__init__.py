@@ -26,6 +26,11 @@ Bundles
     ``(meta, arrays)`` with ``.save(path)``; :func:`steering_tables` (the
     free-play, direction and blend-in tables of any graph of moving sprites); :func:`greedy_rollouts` and
     :func:`heading_error` follow the tables as the runtime does.
+
+On a Dask cluster
+    ``with cluster(scheduler=ADDRESS or workers=N) as map_chunks:
+    build_bundle(..., map_chunks=map_chunks)`` (:func:`dask_chunk_mapper` for a
+    ``Client`` of your own): the same bundle, byte for byte.
 """
 
 from engine._lazy import lazy_exports
@@ -38,6 +43,7 @@ _LAZY = {
     "BuiltBundle": "._build", "SteeringTables": "._build", "build_bundle": "._build",
     "run_ids": "._build", "steering_tables": "._build", "tile_bounds": "._build",
     "velocity_coverage": "._build",
+    "dask_chunk_mapper": "._distributed", "cluster": "._distributed",
     "EdgeList": "._edges", "edges_from_arrays": "._edges", "largest_scc": "._edges",
     "prune_candidates": "._edges", "subgraph": "._edges",
     "close_to_component": "._dead_ends", "fill_dead_ends": "._dead_ends",

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.errors import VspriteError
-from precompute.costs import sprite_features, transition_topk
+from precompute.costs import fast_transition_topk, sprite_features, transition_topk
 
 from ._edges import EdgeList, largest_scc, prune_candidates, subgraph
 from ._footage_camera import footage_camera_meta
@@ -47,8 +47,14 @@ class BuiltBundle:
         return save_bundle(path, self.meta, self.arrays, compress=self.compress)
 
 
-def tile_bounds(tiles: np.ndarray) -> np.ndarray:
-    """Opaque bounds ``x0, y0, x1, y1`` (exclusive) of each tile; zeros if empty."""
+def tile_bounds(tiles: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """Opaque bounds ``x0, y0, x1, y1`` (exclusive) of each tile; zeros if empty.
+
+    In chunks of tiles, so the temporary masks stay small for any N.
+    """
+    if tiles.shape[0] > chunk:
+        return np.concatenate([tile_bounds(tiles[a:a + chunk], chunk)
+                               for a in range(0, tiles.shape[0], chunk)])
     opaque = tiles[..., 3] > 0                       # (N, T, T): y, x
     cols = opaque.any(axis=1)                        # (N, T) over x
     rows = opaque.any(axis=2)                        # (N, T) over y
@@ -69,6 +75,30 @@ def run_ids(next_in_run: np.ndarray) -> np.ndarray:
     if n > 1:
         out[1:] = np.cumsum(~next_in_run[:-1])
     return out
+
+
+def individual_ids(sprites) -> np.ndarray | None:
+    """The individual each sprite shows (FORMAT.md ``individual``), from the
+    extraction's track ids: a mirrored copy is its original's individual, and
+    footage that never shows two tracks in one frame is one creature (the
+    tracker lost it and found it again), individual 0. None: no track ids."""
+    arrays = sprites.arrays()
+    track = arrays.get("track")
+    if track is None or len(track) == 0:
+        return None
+    track = np.asarray(track, np.int64).copy()
+    mirrored = np.asarray(arrays.get("mirrored", np.zeros(len(track))), bool)
+    if mirrored.any() and (~mirrored).any():
+        # The extraction numbers a mirrored copy's track after all originals.
+        offset = int(track[~mirrored].max()) + 1
+        back = track[mirrored] - offset
+        if back.min() >= 0 and back.max() < offset:
+            track[mirrored] = back
+    frame = np.asarray(arrays["frame"], np.int64)[~mirrored]
+    pairs = np.unique(np.stack([frame, track[~mirrored]], 1), axis=0)
+    if len(np.unique(pairs[:, 0])) == len(pairs):
+        return np.zeros(len(track), np.int32)
+    return np.unique(track, return_inverse=True)[1].astype(np.int32).reshape(-1)
 
 
 def velocity_coverage(velocity: np.ndarray, directions: np.ndarray,
@@ -132,7 +162,8 @@ def steering_tables(graph: EdgeList, velocity: np.ndarray,
 
 
 def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | None = None,
-                 producer: str = "vsprite build", progress: bool | None = None) -> BuiltBundle:
+                 producer: str = "vsprite build", progress: bool | None = None,
+                 map_chunks=None) -> BuiltBundle:
     """Build a sprite bundle from a :class:`~precompute.extract.SpriteSet`.
 
     Parameters
@@ -146,6 +177,11 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
         What made the bundle (e.g. the command line).
     progress : bool or None
         Progress bars (None: on a terminal only).
+    map_chunks : callable, optional
+        Runs the candidate chunks elsewhere (``map_chunks(problem)``,
+        see :func:`precompute.costs.fast_transition_topk`), e.g. on a Dask cluster
+        (:func:`precompute.graph.dask_chunk_mapper`); the bundle is the same.
+        Ignored with ``options.exact``.
 
     Raises
     ------
@@ -165,9 +201,15 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
 
     # 1. Costs and candidates (the expensive part).
     features = sprite_features(sprites.tiles, sprites.velocity, sprites.area, options.weights)
-    candidates = transition_topk(features, next_in_run, k=options.top_k,
-                                 half_width=options.window, local_window=options.local_window,
-                                 progress=progress)
+    if options.exact:
+        candidates = transition_topk(features, next_in_run, k=options.top_k,
+                                     half_width=options.window,
+                                     local_window=options.local_window, progress=progress)
+    else:
+        candidates = fast_transition_topk(features, next_in_run, k=options.top_k,
+                                          half_width=options.window,
+                                          local_window=options.local_window,
+                                          progress=progress, map_chunks=map_chunks)
     cost = candidates.cost.astype(np.float64) ** options.power
     positive = cost[np.isfinite(cost) & (cost > 0)]
     candidate_unit = float(positive.mean()) if positive.size else 1.0
@@ -193,9 +235,13 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
                                           tables.value_free)
     directions = tables.directions
 
+    # Every sprite kept (the usual case): the tiles themselves, not a copy (at
+    # 200,000 64 px sprites a copy is 3.3 GB more).
+    all_kept = kept.shape[0] == n_in and bool((kept == np.arange(n_in)).all())
+    tiles = sprites.tiles if all_kept else sprites.tiles[kept]
     arrays = {
-        "tiles": sprites.tiles[kept],
-        "tile_bounds": tile_bounds(sprites.tiles[kept]),
+        "tiles": tiles,
+        "tile_bounds": tile_bounds(tiles),
         "velocity": sprites.velocity[kept].astype(np.float32),
         "depth": sprites.depth[kept].astype(np.float32),
         "scale": sprites.scale[kept].astype(np.float32),
@@ -213,6 +259,10 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
     }
     if getattr(sprites, "background", None) is not None:
         arrays["background"] = sprites.background
+    individual = individual_ids(sprites)
+    if individual is not None:
+        arrays["individual"] = np.unique(individual[kept], return_inverse=True)[1].astype(
+            np.int32).reshape(-1)
 
     stats = _statistics(arrays, graph, n_in, options, tables)
     meta_in = dict(sprites.meta)

@@ -51,6 +51,11 @@ class BuildOptions:
         Deflate the tiles: about 8x smaller files, but loading takes about twice
         as long (0.55 s instead of 0.3 s for 10,000 64 px sprites), so tiles are
         stored by default.
+    exact : bool
+        Candidates from the all-pairs product (:func:`precompute.costs.transition_topk`)
+        instead of the default lower-bound pass with exact re-ranking
+        (:func:`precompute.costs.fast_transition_topk`, ~1/7 of the time at
+        30,000 sprites, recall of the exact top-k >= 0.99).
     """
 
     weights: CostWeights = field(default_factory=CostWeights)
@@ -68,6 +73,7 @@ class BuildOptions:
     tolerance: float = 1e-7
     seed: int = 0
     compress: bool = False
+    exact: bool = False
 
     def check(self) -> None:
         """Raise :class:`VspriteError` naming the first invalid option."""

@@ -74,7 +74,19 @@ def summary(bundle) -> dict:
         "residual": stats.get("residual_direction_max"),
         "source": meta.get("source"),
         "producer": meta.get("producer"),
+        **identity_summary(bundle),
     }
+
+
+def identity_summary(bundle) -> dict:
+    """Individuals the bundle records and how many can stand alone as characters
+    (``World(identity="character")``, ``engine.sim._identity``)."""
+    from engine.sim._identity import identity_graph
+
+    if getattr(bundle, "individual", None) is None:
+        return {"individuals": None, "stand_alone_individuals": None}
+    graph = identity_graph(bundle, "free")
+    return {"individuals": graph.individuals, "stand_alone_individuals": graph.stand_alone}
 
 
 def describe(path, args) -> int:
@@ -111,6 +123,12 @@ def describe(path, args) -> int:
         errs = ", ".join(f"{k} {v:.0f}" for k, v in
                          zip(info["coverage"], info["rollout_heading_error_deg"]))
         lines.append(f"  steering     mean heading error of greedy rollouts (deg): {errs}")
+    if info["individuals"] is None:
+        lines.append("  identity     no individuals recorded (one creature)")
+    else:
+        lines.append(f"  identity     {info['individuals']} individuals, "
+                     f"{info['stand_alone_individuals']} can stand alone as characters "
+                     f"(play --identity character)")
     if info["background"]:
         lines.append(f"  background   {bundle.background.shape[1]}x{bundle.background.shape[0]}")
     lines.append(f"  source       {info['source']}")

@@ -97,7 +97,7 @@ def write_video(texture: VideoTexture, path, seq: PlaySequence, cyclic: bool = F
     int
         Frames written.
     """
-    from tqdm import tqdm
+    from engine.io import progress as tqdm
 
     from engine.io import open_video_writer
 

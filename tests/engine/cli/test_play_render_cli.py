@@ -81,7 +81,7 @@ def test_play_without_a_display_renders_a_clip_instead(tmp_path, run_without_dis
     assert proc.returncode == 0, proc.stderr
     notice = proc.stderr.strip().splitlines()
     assert len(notice) == 1 and "no display" in notice[0] and "headless clip" in notice[0]
-    assert "wrote vsprite-play.mp4" in proc.stdout
+    assert f"wrote {tmp_path / 'vsprite-play.mp4'}" in proc.stdout  # its full path
     assert len(decoded(tmp_path / "vsprite-play.mp4")) == 12
 
 
@@ -92,3 +92,89 @@ def test_play_opens_a_window_and_closes_cleanly(tmp_path, run_in_display, contro
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr and "no display" not in proc.stderr
     assert not list(tmp_path.iterdir())  # no fallback clip, no stray files
+
+
+def _frame_png(folder):
+    (png,) = sorted(Path(folder).glob("*.png"))
+    return np.asarray(Image.open(png).convert("RGB")).astype(np.int16)
+
+
+def test_render_has_no_readout_unless_asked_for_hud(tmp_path):
+    """A clip for a trailer is the scene alone; --hud adds the fps/sprites line."""
+    for name, extra in (("clean", []), ("hud", ["--hud"])):
+        proc = vsprite("render", "--frames", "1", "--size", "320x180", "--count", "5",
+                       "-o", tmp_path / name, *extra, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    clean, hud = _frame_png(tmp_path / "clean"), _frame_png(tmp_path / "hud")
+    changed = np.abs(hud - clean).max(axis=2) > 0
+    ys, xs = np.nonzero(changed)
+    assert changed.sum() > 500  # the readout was drawn ...
+    assert ys.max() < 60  # ... as one line of text at the top, nothing else changed
+
+
+def test_play_hud_is_on_by_default_and_no_hud_hides_it(tmp_path, run_without_display):
+    frames = {}
+    for name, extra in (("default", []), ("off", ["--no-hud"])):
+        proc = run_without_display([*VSPRITE, "play", "--frames", "1", "--size", "320x180",
+                                    "--fallback-output", str(tmp_path / name), *extra],
+                                   cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        frames[name] = _frame_png(tmp_path / name)
+    changed = np.abs(frames["default"] - frames["off"]).max(axis=2) > 0
+    assert changed.sum() > 500 and np.nonzero(changed)[0].max() < 60
+
+
+def test_f12_saves_a_screenshot_into_the_stated_folder(tmp_path, xvfb_display, monkeypatch):
+    """A real key press at the X server: the screenshot goes to $VSPRITE_OUTPUT_DIR
+    (else the current folder), and its full path is printed."""
+    import os
+    import select
+    import time
+
+    sys.path.insert(0, str(ROOT / "tests" / "engine" / "app"))
+    from window_check import XTest
+
+    shots, work = tmp_path / "shots", tmp_path / "work"
+    shots.mkdir()
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env.update(DISPLAY=xvfb_display, VSPRITE_OUTPUT_DIR=str(shots), VSPRITE_TIMING="1")
+    proc = subprocess.Popen([*VSPRITE, "play", "--frames", "3000", "--size", "320x240"],
+                            cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+    def line_from(stream, prefix, seconds=120):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ready, _, _ = select.select([stream], [], [], 1.0)
+            if ready:
+                line = stream.readline()
+                if line.startswith(prefix):
+                    return line.strip()
+                if not line:
+                    return None
+        return None
+
+    try:
+        assert line_from(proc.stderr, "vsprite-timing first-frame"), "the window never drew"
+        monkeypatch.setenv("DISPLAY", xvfb_display)
+        x = XTest()
+        try:
+            x.move(160, 120)  # no window manager: keys go to the window under the pointer
+            x.key(0xFFC9, True)  # XK_F12
+            x.key(0xFFC9, False)
+            saved = line_from(proc.stdout, "saved ", seconds=30)
+            x.key(0xFF1B, True)  # XK_Escape
+            x.key(0xFF1B, False)
+        finally:
+            x.close()
+        assert proc.wait(timeout=60) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    expected = shots / "vsprite-screenshot-001.png"
+    assert saved == f"saved {expected}"
+    with Image.open(expected) as img:
+        assert img.size == (320, 240)
+    assert list(work.iterdir()) == []

@@ -9,7 +9,7 @@ from sim_bundles import value_iteration
 
 from engine.bundle import default_bundle_path, load_bundle
 from engine.sim import World
-from engine.sim._directions import refined_tables
+from engine.sim._directions import DIRECTION_GAIN, refined_tables
 
 WIDE = ((-1e6, -1e6, -10.0), (1e6, 1e6, 10.0))
 HALFWAY = np.radians(22.5 + 45.0 * np.arange(8))
@@ -19,15 +19,22 @@ def test_refined_tables_solve_the_bellman_equation_of_the_new_directions(bundle)
     directions, dcost, values = refined_tables(bundle)
     assert len(directions) == 16
     assert np.allclose(directions[::2], bundle.directions)
-    assert np.array_equal(values[::2], bundle.value_direction)
+    # Every table weighs heading DIRECTION_GAIN times the bundle's term.
+    assert np.allclose(dcost[::2], DIRECTION_GAIN * bundle.direction_cost, rtol=1e-5)
     # Truth for the synthetic bundle (sim_bundles): delta = 2 per radian for the
     # moving sprites, delta * pi / 2 for the idle ones, at 22.5 degrees.
     theta = np.radians(22.5)
     heading = np.arctan2(bundle.velocity[:, 1], bundle.velocity[:, 0]).astype(np.float64)
     moving = np.linalg.norm(bundle.velocity, axis=1) > 0.9
-    truth = np.where(moving, 2.0 * np.abs((heading - theta + np.pi) % (2 * np.pi) - np.pi),
-                     np.pi)
+    truth = DIRECTION_GAIN * np.where(
+        moving, 2.0 * np.abs((heading - theta + np.pi) % (2 * np.pi) - np.pi), np.pi)
     assert np.allclose(dcost[1], truth, atol=1e-3)
+    # A bundle direction's table: the Bellman equation of its (gained) term.
+    own = value_iteration(bundle.edge_offsets, bundle.edge_target,
+                          bundle.edge_cost.astype(np.float64),
+                          DIRECTION_GAIN * bundle.direction_cost[0].astype(np.float64),
+                          bundle.alpha)
+    assert np.allclose(values[0, 0], own, rtol=1e-4, atol=1e-3)
     expected = value_iteration(bundle.edge_offsets, bundle.edge_target,
                                bundle.edge_cost.astype(np.float64), truth, bundle.alpha)
     assert np.allclose(values[1, 0], expected, rtol=1e-4, atol=1e-3)

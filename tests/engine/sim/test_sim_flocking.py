@@ -169,9 +169,9 @@ def test_wide_separation_still_matches_brute_force(bundle):
 def test_serial_and_parallel_flocking_agree_exactly(bundle, predators):
     """Flocking with sprites added on the way (the grid and its strips grow), in a
     world large enough that the parallel driver builds the grid in parallel too
-    (engine.sim._kernels.GRID_PARALLEL_MIN), gives the same bits on one thread as
+    (engine.sim._contract.GRID_PARALLEL_MIN), gives the same bits on one thread as
     on all: without predators (strips, SIMD sums) and with (grid rows)."""
-    from engine.sim import _kernels
+    from engine.sim import _contract
 
     worlds = []
     for parallel in (False, True):
@@ -179,7 +179,7 @@ def test_serial_and_parallel_flocking_agree_exactly(bundle, predators):
         world.parallel = parallel
         world.add(1500, controller="flock")
         world.step(10)
-        world.add(_kernels.GRID_PARALLEL_MIN, controller="flock")
+        world.add(_contract.GRID_PARALLEL_MIN, controller="flock")
         world.add(100, controller="free")  # neighbours that do not flock
         world.set_role(np.arange(predators), "predator")
         world.step(10)

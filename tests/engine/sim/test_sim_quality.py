@@ -13,7 +13,8 @@ from sim_bundles import make_bundle
 
 from engine.bundle import default_bundle_path
 from engine.sim import format_quality, measure_quality
-from engine.sim._quality import TURN_TOLERANCE_DEG, footage_turn_steps, pointer_points
+from engine.sim._quality import (TURN_TOLERANCE_DEG, _first_turns, footage_turn_steps,
+                                 pointer_points)
 
 
 @pytest.fixture(scope="module")
@@ -65,12 +66,37 @@ def test_pointer_points_cover_every_wall(bundle):
 
 
 def test_inspect_quality_json_on_the_default_fish():
+    """Issue 13's "done when" figures, at the default settings, on the default fish."""
     if not default_bundle_path().exists():
         pytest.skip("the default bundle is not installed")
     out = subprocess.run([sys.executable, "-m", "precompute", "inspect",
                           str(default_bundle_path()), "--quality", "--json"],
                          capture_output=True, text=True, timeout=300, check=True).stdout
-    quality = json.loads(out)["quality"]
-    assert quality["cycle_share"] == 0.0
-    assert quality["heading_error_compass_deg"] <= 5.0
-    assert quality["pointer_points"] == 20
+    q = json.loads(out)["quality"]
+    assert q["cycle_share"] == 0.0
+    assert q["heading_error_compass_deg"] <= 5.0
+    # Half-way goals: measured 5.8 deg (7.2 before the gained tables); the
+    # footage holds 2-5x fewer sprites heading half-way (292.5 deg: 20 within
+    # +-5.6 deg, against 105 at 270), so not every half-way goal reaches 5.
+    assert q["heading_error_halfway_deg"] <= 6.5
+    assert q["heading_swing_deg"] <= 9.0                      # no zig-zag (was 9.3)
+    assert q["pointer_points"] == 20 and q["pointer_reach"] == 1.0
+    for turn in ("90", "180"):
+        assert q["turn_steps"][turn] <= 1.5 * q["footage_turn_steps"][turn]
+    assert q["jitter_deg"] <= 1.2 * q["footage_jitter_deg"]
+    assert q["pops"] <= 1.2 * q["footage_pops"] + 1e-3
+    assert q["identity_switches"] is None  # one creature
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_first_turns_match_a_direct_scan(seed):
+    rng = np.random.default_rng(seed)
+    for n in (2, 3, 17, 300):
+        heading = np.cumsum(rng.normal(0.0, 0.1, n))
+        need = float(rng.uniform(0.05, 1.5))
+        direct = []
+        for t in range(n - 1):
+            hit = np.nonzero(np.abs(heading[t + 1:] - heading[t]) >= need)[0]
+            if hit.size:
+                direct.append(hit[0] + 1)
+        assert _first_turns(heading, need).tolist() == direct

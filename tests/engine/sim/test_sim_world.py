@@ -281,17 +281,18 @@ def test_ground_plane_moves_in_x_and_minus_z(ground_bundle):
 
 
 def test_choice_tables_give_the_cheapest_edge(bundle, odd_directions_bundle):
-    """The greedy choice decided ahead (engine.sim._kernels.choice_tables) is the
+    """The greedy choice decided ahead (engine.sim._choice.choice_tables) is the
     cheapest out-edge at any weight between two direction tables, the first of
     equals at w = 0 and w = 1, and the cheapest in free play."""
-    from engine.sim import _kernels as K
+    from engine.sim import _choice as C
     from engine.sim._world import _kernel_tables
 
     rng = np.random.default_rng(3)
     for b in (bundle, odd_directions_bundle):
-        (_, offsets, target, cost, directions, _, _, future, free_future, choice_w,
-         choice_e, free_best) = _kernel_tables(b, b.directions, b.direction_cost,
-                                               b.value_direction)
+        t = _kernel_tables(b, b.directions, b.direction_cost, b.value_direction)
+        offsets, target, cost, future, free_future = (t.edge_offsets, t.edge_target,
+                                                      t.edge_cost, t.future, t.free_future)
+        choice_w, choice_e, free_best = t.choice_w, t.choice_e, t.free_best
         n_levels, n_sprites, n_dir = future.shape
         checked = 0
         for _ in range(3000):
@@ -302,16 +303,16 @@ def test_choice_tables_give_the_cheapest_edge(bundle, odd_directions_bundle):
             w = float(rng.choice([0.0, 1.0, rng.random()]))
             f = (cost[e0:e1].astype(float) + (1 - w) * future[level, j, a]
                  + w * future[level, j, bb])
-            n_seg = choice_e[level, i, a, K.CHOICE_SEGMENTS + 2]
+            n_seg = choice_e[level, i, a, C.CHOICE_COUNT]
             if n_seg == 0:
                 continue  # the step compares the edges itself
             if w == 0.0:
-                seg = choice_e[level, i, a, 0]
+                seg = choice_e[level, i, a, C.CHOICE_AT_ZERO]
             elif w == 1.0:
-                seg = choice_e[level, i, a, 1]
+                seg = choice_e[level, i, a, C.CHOICE_AT_ONE]
             else:
                 ends = choice_w[level, i, a]
-                seg = choice_e[level, i, a, 2 + int((w >= ends).sum())]
+                seg = choice_e[level, i, a, C.CHOICE_FIRST_SEGMENT + int((w >= ends).sum())]
             if w in (0.0, 1.0):
                 assert seg == int(np.argmin(f))  # exactly the first of the cheapest
             else:

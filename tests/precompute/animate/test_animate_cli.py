@@ -99,17 +99,23 @@ def test_bad_scene_is_one_line_and_writes_nothing(tmp_path, scene_file, swim_bun
     rc = main(["animate", str(swim_bundle_path), str(scene), "-o", str(out)])
     err = capsys.readouterr().err
     assert rc == 2
-    assert err.count("\n") == 1 and err.startswith(f"vsprite: error: {scene}{key}")
+    assert err.count("\n") == 1 and err.startswith(f"vsprite animate: error: {scene}{key}")
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [scene]
 
 
-def test_missing_bundle_and_nothing_to_do(tmp_path, scene_file, swim_bundle_path, capsys):
+def test_missing_bundle_and_default_output(tmp_path, scene_file, swim_bundle_path, capsys,
+                                           monkeypatch):
     scene = scene_file(SCENE)
     assert main(["animate", str(tmp_path / "none.vsb"), str(scene), "--report"]) == 2
-    assert main(["animate", str(swim_bundle_path), str(scene)]) == 2
-    err = capsys.readouterr().err.splitlines()
-    assert "none.vsb" in err[0] and "nothing to do" in err[1]
+    assert "none.vsb" in capsys.readouterr().err
+    # no -o, --plan or --report: the video goes to ./SCENE.mp4, named on stdout
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main(["animate", str(swim_bundle_path), str(scene), "--size", "64x48"]) == 0
+    assert [p.name for p in work.iterdir()] == [scene.stem + ".mp4"]
+    assert f"wrote {scene.stem}.mp4" in capsys.readouterr().out
 
 
 def test_rendered_sprites_are_where_the_plan_puts_them(scene_file, swim_bundle, gl):

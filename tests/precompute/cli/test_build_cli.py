@@ -24,8 +24,7 @@ def sprites_file(tmp_path_factory):
 def _error_line(capsys):
     err = capsys.readouterr().err.strip()
     # A value outside an option's limits is argparse's line: "vsprite build: error: ...".
-    assert err.startswith(("vsprite: error: ", "vsprite build: error: ",
-                           "vsprite make: error: ")), err
+    assert err.startswith(("vsprite build: error: ", "vsprite make: error: ")), err
     assert "\n" not in err and "Traceback" not in err
     return err
 
@@ -66,7 +65,7 @@ def test_build_default_output_is_beside_the_input(sprites_file, tmp_path, capsys
     local.write_bytes(sprites_file.read_bytes())
     assert main(["build", str(local)]) == 0
     assert (tmp_path / "tank.vsb").is_file()
-    assert "successors per sprite" in capsys.readouterr().err
+    assert "successors per sprite" in capsys.readouterr().out
 
 
 def test_inspect_plots(sprites_file, tmp_path, capsys):
@@ -230,7 +229,7 @@ def test_make_on_real_footage_gives_a_safe_steerable_bundle(opencv_sample, tmp_p
 
     video = opencv_sample("vtest.avi")
     out = tmp_path / "walkers.vsb"
-    assert main(["make", str(video), "-o", str(out), "--end", "300"]) == 0
+    assert main(["make", str(video), "-o", str(out), "--end", "#300"]) == 0
     bundle = load_bundle(out)
     graph = EdgeList(bundle.edge_offsets, bundle.edge_target, bundle.edge_cost)
     assert np.diff(bundle.edge_offsets).min() >= 1

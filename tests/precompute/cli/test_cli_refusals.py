@@ -3,6 +3,8 @@ bundle that divides by zero at play time: each is now one line and no output."""
 
 from __future__ import annotations
 
+import re
+
 import json
 import os
 import subprocess
@@ -30,7 +32,7 @@ def sprites_file(tmp_path_factory):
 def _one_line(capsys, *needles):
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("vsprite: error: "), err
+    assert len(lines) == 1 and re.match(r"vsprite [a-z ]+: error: ", lines[0]), err
     assert "Traceback" not in err
     for needle in needles:
         assert needle in lines[0], lines[0]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import json
 import os
 import signal
@@ -24,7 +26,7 @@ def assert_user_error(result, *needles):
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("vsprite: error: ")
+    assert re.match(r"vsprite [a-z ]+: error: ", lines[0])
     for needle in needles:
         assert needle in lines[0], lines[0]
 
@@ -45,7 +47,7 @@ def small_tank(tmp_path_factory):
 
 def test_extract_then_inspect(small_tank, tmp_path):
     out = tmp_path / "tank.sprites"
-    r = vsprite("extract", small_tank, "-o", out, "--tile", "48", "--end", "80")
+    r = vsprite("extract", small_tank, "-o", out, "--tile", "48", "--end", "#80")
     assert r.returncode == 0, r.stderr
     assert "sprites in" in r.stderr and "frames had no usable sprite" in r.stderr
     r = vsprite("inspect", out, "--json", "--sheet", tmp_path / "sheet.png")
@@ -123,7 +125,7 @@ def test_output_in_missing_folder(small_tank, tmp_path):
 def test_bad_options(small_tank, tmp_path):
     r = vsprite("extract", small_tank, "-o", tmp_path / "x.sprites", "--background", "#12345")
     assert_user_error(r, "--background #12345")
-    r = vsprite("extract", small_tank, "-o", tmp_path / "x.sprites", "--start", "500")
+    r = vsprite("extract", small_tank, "-o", tmp_path / "x.sprites", "--start", "#500")
     assert_user_error(r, "tank.mp4", "no frames in the range")
     r = vsprite("inspect", small_tank)
     assert_user_error(r, "tank.mp4")

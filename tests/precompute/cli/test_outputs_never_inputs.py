@@ -6,6 +6,8 @@ Each case used to exit 0 having destroyed its input (or one of two outputs).
 
 from __future__ import annotations
 
+import re
+
 import hashlib
 import os
 import shutil
@@ -106,6 +108,6 @@ def test_an_output_that_is_an_input_is_refused_and_the_input_kept(inputs, case, 
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.strip()]
     assert code != 0
-    assert len(lines) == 1 and lines[0].startswith("vsprite: error: "), err
+    assert len(lines) == 1 and re.match(r"vsprite [a-z ]+: error: ", lines[0]), err
     assert needle in lines[0], lines[0]
     assert _digest(inputs) == before  # nothing changed, nothing was added

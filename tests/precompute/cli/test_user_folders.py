@@ -3,6 +3,8 @@ and `vsprite render -o DIR` used to delete DIR whole, the user's files included.
 
 from __future__ import annotations
 
+import re
+
 import subprocess
 import sys
 
@@ -27,7 +29,7 @@ def _assert_untouched(path):
 
 def _one_error_line(err):
     lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("vsprite: error: "), err
+    assert len(lines) == 1 and re.match(r"vsprite [a-z ]+: error: ", lines[0]), err
     assert "did not write" in lines[0]
     return lines[0]
 

@@ -220,7 +220,8 @@ def test_shared_command_line_options(video):
     parser = argparse.ArgumentParser()
     parser.add_argument("input")
     add_footage_options(parser)
-    args = parser.parse_args([str(video), "--start", "2", "--end", "6", "--fps", "12.5"])
+    # --start as a frame number, --end in seconds (0.48 s at 12.5 fps = frame 6)
+    args = parser.parse_args([str(video), "--start", "#2", "--end", "0.48", "--fps", "12.5"])
     clip = footage_from_args(args, args.input)
     assert clip.fps == 12.5 and [i for i, _ in clip] == [2, 3, 4, 5]
     with pytest.raises(SystemExit):

@@ -84,8 +84,7 @@ def test_a_vtx_name_implies_save_graph_and_other_names_do_not(tmp_path, capsys, 
 def one_line_error(err):
     lines = [line for line in err.splitlines() if line.strip()]
     # An option outside its limits is argparse's line: "vsprite texture: error: ...".
-    assert len(lines) == 1 and lines[0].startswith(("vsprite: error:",
-                                                    "vsprite texture: error:")), err
+    assert len(lines) == 1 and lines[0].startswith("vsprite texture: error:"), err
     assert "Traceback" not in err
     return lines[0]
 

@@ -1,0 +1,65 @@
+"""The drivers: several simulation steps of a whole world, on one thread or all.
+
+One step is three passes: the grid (only when some sprite flocks,
+``engine.sim._grid``), the flocking goals (``engine.sim._flocking``), and the
+step proper (``engine.sim._step``). The parallel driver (``prange``) and the
+serial one give identical trajectories (every layout, the strips included, is
+the same for any number of chunks). Small worlds use the serial driver, since
+starting a parallel loop costs more than stepping a few thousand sprites.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ._contract import GRID_PARALLEL_MIN, P_GRID_GU, P_GRID_GV, P_USE_GRID, PLAN_ROWS, STEP_BLOCK
+from ._flocking import flock_parallel, flock_range
+from ._grid import build_grid_parallel, build_grid_serial
+from ._step import step_parallel, step_range
+
+
+@njit(cache=True)
+def scratch_size(edge_offsets):
+    """Length of a step's scratch row: the largest out-degree, then the plan."""
+    return max(np.max(np.diff(edge_offsets)), 1) + PLAN_ROWS * STEP_BLOCK
+
+
+@njit(cache=True)
+def run_steps_serial(first_step, steps, n, params, state, tables, obstacles, grid, memory):
+    """Simulation steps ``first_step ..`` (``steps`` of them) of sprites
+    ``0..n-1``, single-threaded."""
+    scratch = np.empty(scratch_size(tables.edge_offsets), np.float64)
+    use_grid = params[P_USE_GRID] > 0.0
+    counts = np.empty((1, int(params[P_GRID_GU]) * int(params[P_GRID_GV])), np.int32)
+    for step in range(first_step, first_step + steps):
+        if use_grid:
+            build_grid_serial(n, params, state, grid, counts)
+            flock_range(0, n, step, params, grid, state.flock_goal)
+        step_range(0, n, step, params, state, tables, obstacles, scratch, memory)
+
+
+@njit(cache=True)
+def run_steps_parallel(first_step, steps, n, params, state, tables, obstacles, grid,
+                       grid_chunks, memory):
+    """Simulation steps ``first_step ..`` (``steps`` of them) of sprites
+    ``0..n-1``, on all threads (the grid in ``grid_chunks`` chunks)."""
+    # More chunks than threads balance the load (flocking costs vary), few enough
+    # that the per-chunk call overhead stays negligible.
+    n_chunks = min(64, max(n // 512, 1))
+    scratch = np.empty((n_chunks, scratch_size(tables.edge_offsets)), np.float64)
+    use_grid = params[P_USE_GRID] > 0.0
+    # Each parallel loop wakes the other threads, which costs tens of
+    # microseconds (more when another process holds their cores): a smaller
+    # world's grid is built on this thread, in four loops fewer.
+    grid_threads = grid_chunks if n >= GRID_PARALLEL_MIN else 1
+    counts = np.empty((grid_threads, int(params[P_GRID_GU]) * int(params[P_GRID_GV])),
+                      np.int32)
+    for step in range(first_step, first_step + steps):
+        if use_grid:
+            if grid_threads > 1:
+                build_grid_parallel(n, params, state, grid, counts)
+            else:
+                build_grid_serial(n, params, state, grid, counts)
+            flock_parallel(step, n, n_chunks, params, grid, state.flock_goal)
+        step_parallel(step, n, n_chunks, params, state, tables, obstacles, scratch, memory)

@@ -12,7 +12,7 @@ search (all sprites, one after another), and hill climbing with exactly
     python bench/bench_animate.py --bundle assets/fish.vsb
 
 Without ``--bundle`` the bundle is built by ``vsprite build`` from a synthetic
-sprite set (``precompute.graph.synthetic.swimming_sprites``: a fish seen from
+sprite set (``vsprite.precompute.graph.synthetic.swimming_sprites``: a fish seen from
 above swimming in every direction, 32 px tiles) of ``--sprites`` sprites, and
 cached in ``--cache`` (default: the system's temporary folder).
 """
@@ -28,12 +28,12 @@ import numpy as np
 
 
 def synthetic_bundle(n_sprites: int, cache: Path, seed: int = 0):
-    from engine.bundle import load_bundle
+    from vsprite.bundle import load_bundle
 
     path = cache / f"bench_animate_swim{n_sprites}_s{seed}.vsb"
     if not path.exists():
-        from precompute.graph import BuildOptions, build_bundle
-        from precompute.graph.synthetic import swimming_sprites
+        from vsprite.precompute.graph import BuildOptions, build_bundle
+        from vsprite.precompute.graph.synthetic import swimming_sprites
 
         t0 = time.perf_counter()
         sprites = swimming_sprites(n_sprites, tile=32, seed=seed)
@@ -44,7 +44,7 @@ def synthetic_bundle(n_sprites: int, cache: Path, seed: int = 0):
 
 def star_scene(bundle, sprites: int, steps: int, beam: int, iterations: int, seed: int):
     """Scene text: ``sprites`` even-pace straight paths through the centre."""
-    from precompute.animate import body_length
+    from vsprite.precompute.animate import body_length
 
     body = body_length(bundle)
     speed = float(np.median(np.hypot(*bundle.velocity.T)))
@@ -72,11 +72,11 @@ def star_scene(bundle, sprites: int, steps: int, beam: int, iterations: int, see
 
 
 def bench(bundle, sprites, steps, beam, iterations, table_size, seed):
-    from precompute.animate import (Evaluator, HillClimber, build_problem, continuation,
+    from vsprite.precompute.animate import (Evaluator, HillClimber, build_problem, continuation,
                                     parse_scene, path_tables)
-    from precompute.animate._beam import beam_search
-    from precompute.animate._plan import TABLE_HOP_COST, Plan
-    from precompute.animate._terms import CollisionTerm
+    from vsprite.precompute.animate._beam import beam_search
+    from vsprite.precompute.animate._plan import TABLE_HOP_COST, Plan
+    from vsprite.precompute.animate._terms import CollisionTerm
 
     scene = parse_scene(star_scene(bundle, sprites, steps, beam, iterations, seed), "bench")
     p = build_problem(scene, bundle)
@@ -133,7 +133,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
 
-    from engine.bundle import load_bundle
+    from vsprite.bundle import load_bundle
 
     bundle = load_bundle(args.bundle) if args.bundle else synthetic_bundle(
         args.sprites, Path(args.cache), args.seed)

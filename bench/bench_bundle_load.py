@@ -1,4 +1,4 @@
-"""Benchmark: loading a sprite bundle (``engine.bundle.load_bundle``, with validation).
+"""Benchmark: loading a sprite bundle (``vsprite.bundle.load_bundle``, with validation).
 
 Writes a bundle of N sprites (synthetic fish, 64 x 64 RGBA tiles, 20 edges per
 sprite, 8 directions x 6 levels), once with the tiles stored (what `vsprite
@@ -27,8 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 def make_bundle(n, tile, k, seed=0):
     """Bundle arrays of plausible content, without running the build."""
-    from precompute.graph import compass_directions, tile_bounds
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.graph import compass_directions, tile_bounds
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     s = swimming_sprites(n, tile=tile, seed=seed)
     rng = np.random.default_rng(seed)
@@ -60,8 +60,8 @@ def main(argv=None):
     p.add_argument("--repeat", type=int, default=5)
     args = p.parse_args(argv)
 
-    from engine.bundle import load_bundle, save_bundle
-    from precompute.graph._options import COMPRESSED_ARRAYS
+    from vsprite.bundle import load_bundle, save_bundle
+    from vsprite.precompute.graph._options import COMPRESSED_ARRAYS
 
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:

@@ -1,18 +1,18 @@
 """Benchmark: candidates without the all-pairs product (issue 16), against the product.
 
-On the same synthetic fish sprites (64 x 64 RGBA, ``precompute.graph.synthetic``)
+On the same synthetic fish sprites (64 x 64 RGBA, ``vsprite.precompute.graph.synthetic``)
 and in the same run, each in a fresh process (its own peak memory, ``VmHWM``):
 
-- fast: ``precompute.costs.fast_transition_topk`` (the default of ``vsprite
+- fast: ``vsprite.precompute.costs.fast_transition_topk`` (the default of ``vsprite
   build``): projection, lower-bound pass, exact re-ranking;
 - product: a bare float32 ``(N x P) @ (P x N)`` (``bench_costs.worker_product``);
-- exact: ``precompute.costs.transition_topk`` (``vsprite build --exact``), for
+- exact: ``vsprite.precompute.costs.transition_topk`` (``vsprite build --exact``), for
   the recall (skip with ``--no-exact``).
 
 Prints the ratio fast / product (goal <= 0.2x at N = 30,000), the recall of the
 exact top-k (goal >= 0.99) and whether the original-successor candidates are
 identical. With ``--quality`` it then builds both bundles at ``--quality-size``
-sprites and compares ``engine.sim.measure_quality`` (heading error, exact-repetition
+sprites and compares ``vsprite.sim.measure_quality`` (heading error, exact-repetition
 share) of the fast build against the exact one.
 
     python bench/bench_candidates.py --sizes 5000            # a few minutes
@@ -38,7 +38,7 @@ from bench_costs import (_current_rss_mb, _load, _rss_mb, _run, make_sprites,  #
 
 
 def _warm():
-    from precompute.costs import fast_transition_topk, sprite_features, transition_topk
+    from vsprite.precompute.costs import fast_transition_topk, sprite_features, transition_topk
 
     rng = np.random.default_rng(0)
     tiles = rng.integers(0, 255, size=(300, 8, 8, 4), dtype=np.uint8)
@@ -49,7 +49,7 @@ def _warm():
 
 
 def worker_fast(folder, k, out, queue):
-    from precompute.costs import _candidates, candidate_chunk, prepare_candidates, sprite_features
+    from vsprite.precompute.costs import _candidates, candidate_chunk, prepare_candidates, sprite_features
 
     _warm()
     tiles, velocity, area, nir = _load(Path(folder))
@@ -73,7 +73,7 @@ def worker_fast(folder, k, out, queue):
 
 
 def worker_exact(folder, k, out, queue):
-    from precompute.costs import sprite_features, transition_topk
+    from vsprite.precompute.costs import sprite_features, transition_topk
 
     _warm()
     tiles, velocity, area, nir = _load(Path(folder))
@@ -102,10 +102,10 @@ def successor_edges(target: np.ndarray, nir: np.ndarray) -> np.ndarray:
 
 
 def worker_quality(n, exact, out, queue):
-    import engine
-    from engine.sim import measure_quality
-    from precompute.graph import BuildOptions, build_bundle
-    from precompute.graph.synthetic import swimming_sprites
+    import vsprite
+    from vsprite.sim import measure_quality
+    from vsprite.precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     sprites = swimming_sprites(n, tile=64, seed=1)
     t = time.perf_counter()
@@ -113,7 +113,7 @@ def worker_quality(n, exact, out, queue):
     seconds = time.perf_counter() - t
     path = Path(out) / f"q_{'exact' if exact else 'fast'}.vsb"
     built.save(path)
-    report = measure_quality(engine.load_bundle(path), seed=0)
+    report = measure_quality(vsprite.load_bundle(path), seed=0)
     queue.put({"build_seconds": seconds, "heading_deg": report.heading_error_compass_deg,
                "halfway_deg": report.heading_error_halfway_deg,
                "cycle_share": report.cycle_share, "jump_share": report.jump_share,
@@ -163,7 +163,7 @@ def main(argv=None):
             n = args.quality_size or args.sizes[-1]
             qf = _run(worker_quality, n, False, tmp)
             qe = _run(worker_quality, n, True, tmp)
-            print(f"quality at N = {n} (engine.sim.measure_quality, seed 0):")
+            print(f"quality at N = {n} (vsprite.sim.measure_quality, seed 0):")
             for name, q in (("exact", qe), ("fast", qf)):
                 print(f"  {name:5s}: build {q['build_seconds']:7.1f} s, heading error "
                       f"{q['heading_deg']:.1f} deg (half-way goals {q['halfway_deg']:.1f}), "

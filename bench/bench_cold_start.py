@@ -78,7 +78,7 @@ def main():
                         help="an X display already running (default: start a private Xvfb)")
     args = parser.parse_args()
 
-    vsprite = [sys.executable, "-m", "precompute"]
+    vsprite = [sys.executable, "-m", "vsprite.precompute"]
     bundle = [args.bundle] if args.bundle else []
     xvfb, display = (None, args.display) if args.display else _start_xvfb()
     commands = {"render": [*vsprite, "render", *bundle, "--frames", "1", "-o", "first_frame"]}

@@ -1,9 +1,9 @@
 """Benchmark: the transition-cost and top-k stage of `vsprite build`.
 
 For each N it times, in the same run and on the same sprites (synthetic fish,
-64 x 64 RGBA, from ``precompute.graph.synthetic``):
+64 x 64 RGBA, from ``vsprite.precompute.graph.synthetic``):
 
-- the cost stage: ``precompute.costs.transition_topk`` (features converted block
+- the cost stage: ``vsprite.precompute.costs.transition_topk`` (features converted block
   by block, blocked SGEMM, windowed costs, local minima, streaming top-k);
 - a bare float32 matrix product of the same shape, ``(N x P) @ (P x N)`` with
   ``P = 64*64*4`` (one call when it fits in memory, else the same blocks), not
@@ -57,7 +57,7 @@ def _current_rss_mb() -> float:
 
 def make_sprites(n: int, tile: int, folder: Path) -> Path:
     """Synthetic fish sprites, saved as plain .npy arrays for the workers."""
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     s = swimming_sprites(n, tile=tile, seed=1)
     out = folder / f"sprites_{n}_{tile}"
@@ -74,7 +74,7 @@ def _load(folder: Path):
 
 
 def _warm_numba():
-    from precompute.costs import sprite_features, transition_topk
+    from vsprite.precompute.costs import sprite_features, transition_topk
 
     rng = np.random.default_rng(0)
     tiles = rng.integers(0, 255, size=(64, 4, 4, 4), dtype=np.uint8)
@@ -84,7 +84,7 @@ def _warm_numba():
 
 
 def worker_costs(folder, k, budget, repeat, queue):
-    from precompute.costs import sprite_features, transition_topk
+    from vsprite.precompute.costs import sprite_features, transition_topk
 
     _warm_numba()
     tiles, velocity, area, nir = _load(Path(folder))
@@ -102,7 +102,7 @@ def worker_costs(folder, k, budget, repeat, queue):
 
 def worker_product(folder, budget, repeat, queue):
     """The bare product (N x P) @ (P x N), each pair once, as fast as BLAS does it."""
-    from precompute.costs import block_rows_for, sprite_features
+    from vsprite.precompute.costs import block_rows_for, sprite_features
 
     tiles, velocity, area, nir = _load(Path(folder))
     feats = sprite_features(tiles, velocity, area)
@@ -137,7 +137,7 @@ def worker_product(folder, budget, repeat, queue):
 
 def worker_naive(folder, k, rows, queue):
     """Per-row broadcasting: D row by row, then the same window and top-k in NumPy."""
-    from precompute.costs import binomial_weights, run_bounds, sprite_features
+    from vsprite.precompute.costs import binomial_weights, run_bounds, sprite_features
 
     tiles, velocity, area, nir = _load(Path(folder))
     feats = sprite_features(tiles, velocity, area)

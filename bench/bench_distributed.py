@@ -1,7 +1,7 @@
 """Benchmark: the candidate stage of `vsprite build` on a Dask LocalCluster vs in-process.
 
 Same synthetic fish sprites (64 x 64 RGBA), the default candidate stage
-(``precompute.costs.fast_transition_topk``), timed in-process and on a
+(``vsprite.precompute.costs.fast_transition_topk``), timed in-process and on a
 ``LocalCluster`` of 1 and 2 worker processes (one thread each, as
 ``vsprite build --workers N`` starts them), in one run. Checks that every
 cluster result is identical to the in-process one. The rest of the build does not
@@ -31,9 +31,9 @@ def main(argv=None):
 
     from distributed import Client, LocalCluster
 
-    from precompute.costs import fast_transition_topk, sprite_features
-    from precompute.graph import dask_chunk_mapper
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.costs import fast_transition_topk, sprite_features
+    from vsprite.precompute.graph import dask_chunk_mapper
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     s = swimming_sprites(args.size, tile=args.tile, seed=1)
     features = sprite_features(s.tiles, s.velocity, s.area)

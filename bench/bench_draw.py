@@ -96,10 +96,33 @@ def timed_frames(frames: int, warmup: int, draw) -> dict:
 
 
 # -- vsprite ------------------------------------------------------------------------
+def _runtime(root):
+    """``(bundle, render)`` modules of the runtime in checkout ``root`` (default: the
+    installed one). A checkout from before the one import name holds it as
+    ``engine``; a later one is imported as ``vsprite`` through a link, ahead of the
+    installed package."""
+    import importlib
+    import re
+    import tempfile
+
+    name = "vsprite"
+    if root is not None:
+        init = (root / "engine" / "__init__.py").read_text(encoding="utf-8")
+        if re.search(r"^(from|import) vsprite\b|lazy_exports\(\"vsprite\"", init, re.M):
+            linked = Path(tempfile.mkdtemp(prefix="vsprite-bench-"))
+            (linked / "vsprite").symlink_to(root.resolve() / "engine")
+            sys.path.insert(0, str(linked))
+        else:
+            sys.path.insert(0, str(root))
+            name = "engine"
+    return (importlib.import_module(f"{name}.bundle"), importlib.import_module(f"{name}.render"))
+
+
 def run_vsprite(args) -> dict:
-    sys.path.insert(0, str(Path(args.root) if args.root else ROOT))
-    from engine.bundle import BUNDLE_SCHEMA, Bundle, validate
-    from engine.render import Camera, Renderer, create_headless_context
+    bundle_mod, render_mod = _runtime(Path(args.root) if args.root else None)
+    BUNDLE_SCHEMA, Bundle, validate = bundle_mod.BUNDLE_SCHEMA, bundle_mod.Bundle, bundle_mod.validate
+    Camera, Renderer = render_mod.Camera, render_mod.Renderer
+    create_headless_context = render_mod.create_headless_context
 
     w, h = args.size
     tiles = make_tiles(args.n_tiles, args.tile)

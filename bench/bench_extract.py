@@ -1,7 +1,7 @@
 """Extraction benchmarks: throughput (decoding included) and peak memory.
 
 Throughput: synthetic fish-tank footage at each ``--sizes`` entry (default
-640x480 and 1280x720), ``--frames`` frames, encoded as mp4 by ``assets.synth``;
+640x480 and 1280x720), ``--frames`` frames, encoded as mp4 by ``vsprite.assets.synth``;
 the time of ``extract_sprites`` from file to sprites (decoding, both passes,
 tiles). The goal is 3x real time for 30 fps footage, i.e. 90 frames per second.
 Each timing runs in a fresh process (numba kernels loaded from the cache and
@@ -62,7 +62,7 @@ def _size(text):
 
 
 def make_clip(path, frames, size, seed=1, fish=1):
-    from assets.synth import write_fishtank
+    from vsprite.assets.synth import write_fishtank
 
     write_fishtank(path, frames=frames, seed=seed, fish=fish, size=size)
     return Path(path)
@@ -112,8 +112,8 @@ def _others(before, after, cpu_seconds, wall) -> float | None:
 
 def child_throughput(path, shadows=None):
     """In a fresh process (sys.path set by the parent): warm up, then time one run."""
-    import precompute
-    from precompute.extract import extract_sprites
+    import vsprite.precompute
+    from vsprite.precompute.extract import extract_sprites
 
     options = {} if shadows is None else dict(shadows=shadows)
     extract_sprites(path, end=40, **options)  # load the numba kernels, warm the caches
@@ -125,7 +125,7 @@ def child_throughput(path, shadows=None):
     print(json.dumps(dict(wall=wall, cpu=cpu, others=_others(ticks, _cpu_ticks(), cpu, wall),
                           frames=st.frames_read, sprites=len(sprites),
                           calibration=st.calibration_seconds, extraction=st.extraction_seconds,
-                          code=str(Path(precompute.__file__).parent.parent))))
+                          code=str(Path(vsprite.precompute.__file__).parent.parent))))
 
 
 def child_decode(path):
@@ -133,8 +133,8 @@ def child_decode(path):
     threads), and the reference frames only (the calibration's worst case)."""
     import av
 
-    from precompute.footage import open_footage
-    from precompute.footage._open import _use_threads
+    from vsprite.precompute.footage import open_footage
+    from vsprite.precompute.footage._open import _use_threads
 
     clip = open_footage(path)
     ticks = _cpu_ticks()
@@ -231,8 +231,8 @@ def child_extract(path):
     """Run in a fresh process: extract, then report peak RSS and kept bytes."""
     import numpy as np  # noqa: F401  (imports count as the baseline)
 
-    from precompute.extract import extract_sprites
-    from precompute.extract import _kernels  # noqa: F401
+    from vsprite.precompute.extract import extract_sprites
+    from vsprite.precompute.extract import _kernels  # noqa: F401
 
     base = peak_rss_bytes()
     t = time.perf_counter()

@@ -1,7 +1,7 @@
 """Benchmark: `vsprite build` end to end at library scale: time and peak memory vs N.
 
 For each N, in a fresh process: synthetic fish sprites (``--tile`` px RGBA,
-``precompute.graph.synthetic``), then ``build_bundle`` with the default options
+``vsprite.precompute.graph.synthetic``), then ``build_bundle`` with the default options
 (the fast candidate stage) and ``BuiltBundle.save``. Prints the build's time,
 the process's peak resident memory (``VmHWM``, which includes the sprites
 themselves) and the memory before the build, then fits ``peak = a + b N`` and
@@ -29,8 +29,8 @@ from bench_costs import _current_rss_mb, _rss_mb, _run  # noqa: E402
 
 
 def worker_build(n, tile, out, queue):
-    from precompute.graph import BuildOptions, build_bundle
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     t = time.perf_counter()
     sprites = swimming_sprites(n, tile=tile, seed=1)

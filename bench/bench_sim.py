@@ -36,6 +36,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -45,10 +46,21 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+#: On one side of a --baseline run: the import name of the runtime being timed
+#: (``engine`` in checkouts from before the one import name, ``vsprite`` after).
+_PACKAGE_ENV = "VSPRITE_BENCH_PACKAGE"
+
+
+def _runtime(sub: str):
+    """The runtime's module ``sub`` (``bundle``, ``sim``) of the side being timed."""
+    import importlib
+
+    return importlib.import_module(f"{os.environ.get(_PACKAGE_ENV, 'vsprite')}.{sub}")
 
 
 def _bundle(path):
-    from engine.bundle import default_bundle_path, load_bundle
+    default_bundle_path = _runtime("bundle").default_bundle_path
+    load_bundle = _runtime("bundle").load_bundle
 
     if path:
         return load_bundle(path)
@@ -86,7 +98,17 @@ def _baseline_checkout(rev):
 def _run_in(checkout, args, n):
     """``bench`` of ``n`` sprites in a subprocess that imports ``engine`` from
     ``checkout``; returns its result."""
-    env = dict(os.environ, PYTHONPATH=str(checkout))
+    env = dict(os.environ, PYTHONPATH=str(checkout), **{_PACKAGE_ENV: "engine"})
+    init = (Path(checkout) / "engine" / "__init__.py").read_text(encoding="utf-8")
+    if re.search(r"^(from|import) vsprite\b|lazy_exports\(\"vsprite\"", init, re.M):
+        # After the one import name: the checkout's engine/ folder imported as
+        # `vsprite` (ahead of the installed one), through a link in a folder of its own.
+        if Path(checkout).resolve() == ROOT:
+            env = dict(os.environ, **{_PACKAGE_ENV: "vsprite"})
+        else:
+            linked = Path(tempfile.mkdtemp(prefix="vsprite-bench-"))
+            (linked / "vsprite").symlink_to(Path(checkout).resolve() / "engine")
+            env = dict(os.environ, PYTHONPATH=str(linked), **{_PACKAGE_ENV: "vsprite"})
     cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--sizes", str(n),
            "--steps", str(args.steps), "--neighbours", str(args.neighbours),
            "--controller", args.controller, "--warmup", str(args.warmup),
@@ -133,8 +155,8 @@ def _timed(worlds, steps, clock):
 def _phases(world, reps=20):
     """One-thread CPU ms of the grid, the flocking goals and the step proper
     (the kernels of the working tree, called one by one on the world's state)."""
-    from engine.sim import _drivers, _flocking, _grid, _step
-    from engine.sim import _contract as C
+    from vsprite.sim import _drivers, _flocking, _grid, _step
+    from vsprite.sim import _contract as C
 
     world.step(1)  # grid sized for the present sprites
     n = len(world)
@@ -173,7 +195,7 @@ def bench(bundle, n, steps, neighbours, controller, warmup=100, every=None, seed
     import numba
     from scipy.spatial import cKDTree
 
-    import engine.sim as current
+    current = _runtime("sim")
 
     sims = [current]
     worlds, firsts = [], []
@@ -265,7 +287,7 @@ def main(argv=None):
                      base_median_ms=float(np.median([x["median_ms"] for x in base])),
                      base_serial_ms=float(np.median([x["serial_ms"] for x in base])))
             if args.phases:
-                import engine.sim as current
+                import vsprite.sim as current
 
                 world = _world(current, bundle, n, args.neighbours, args.controller,
                                args.every, 0, args.own_tables)[0]

@@ -48,7 +48,7 @@ def synthetic_clip(frames: int, size, seed: int = 0) -> np.ndarray:
 
 def bare_products(n: int, dim: int) -> float:
     """Seconds for the float32 block products of an ``n x dim`` Gram matrix's upper triangle."""
-    from precompute.costs import block_rows_for
+    from vsprite.precompute.costs import block_rows_for
 
     rows = min(block_rows_for(dim), n)
     rng = np.random.default_rng(1)
@@ -65,7 +65,7 @@ def bare_products(n: int, dim: int) -> float:
 
 
 def bench_analysis(n: int, size) -> None:
-    from precompute.texture import TextureOptions, analyse
+    from vsprite.precompute.texture import TextureOptions, analyse
 
     frames = synthetic_clip(n, size)
     analyse(frames[:min(n, 300)], 30.0, "random", TextureOptions(), progress=False)  # warm up
@@ -86,7 +86,7 @@ def bench_analysis(n: int, size) -> None:
 
 
 def bench_loops(length: int, primitives: int, frames: int = 2000) -> None:
-    from precompute.texture import PrimitiveLoops, compound_loop_table, find_loop
+    from vsprite.precompute.texture import PrimitiveLoops, compound_loop_table, find_loop
 
     rng = np.random.default_rng(2)
     source = rng.integers(20, frames, primitives)
@@ -107,7 +107,7 @@ def bench_loops(length: int, primitives: int, frames: int = 2000) -> None:
 
 
 def bench_synthesis(steps: int, frames: int = 1000, degree: int = 8, fps: float = 30.0) -> None:
-    from engine.texture import TexturePlayer, texture_from_arrays
+    from vsprite.texture import TexturePlayer, texture_from_arrays
 
     rng = np.random.default_rng(3)
     src = np.r_[np.arange(frames - 1), np.repeat(np.arange(frames), degree)]

@@ -1,6 +1,6 @@
 """Benchmark: the steering tables of `vsprite build` (free play, D directions x (N+1) levels).
 
-Times ``precompute.graph.steering_tables`` (exactly what build runs after the
+Times ``vsprite.precompute.graph.steering_tables`` (exactly what build runs after the
 graph: the free-play table, one direction table per compass direction solved to
 the tolerance, and ``blend_frames`` blend-in levels each) on a graph of 30,000
 sprites with ``top-k`` successors each. Two graphs:
@@ -30,9 +30,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def fish_graph(n, k, seed=0):
-    from precompute.costs import sprite_features, transition_topk
-    from precompute.graph import edges_from_arrays
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.costs import sprite_features, transition_topk
+    from vsprite.precompute.graph import edges_from_arrays
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     s = swimming_sprites(n, tile=16, seed=seed)
     cand = transition_topk(sprite_features(s.tiles, s.velocity, s.area), s.next_in_run(),
@@ -47,7 +47,7 @@ def fish_graph(n, k, seed=0):
 
 
 def random_graph(n, k, seed=0):
-    from precompute.graph import edges_from_arrays
+    from vsprite.precompute.graph import edges_from_arrays
 
     rng = np.random.default_rng(seed)
     nir = rng.random(n) > 1 / 100
@@ -78,7 +78,7 @@ def main(argv=None):
     p.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
     args = p.parse_args(argv)
 
-    from precompute.graph import BuildOptions, EdgeList, steering_tables
+    from vsprite.precompute.graph import BuildOptions, EdgeList, steering_tables
 
     options = BuildOptions(directions=args.directions, blend_frames=args.blend_frames)
     # Compile (or load the numba cache) outside the timing.

@@ -5,7 +5,7 @@ program would: a bundle is stepped (World of 50 sprites, 300 steps) and rendered
 (headless EGL), a ``.sprites`` file is built into a bundle that is stepped and
 rendered, a ``.vtx`` is played in every mode and drawn; ``vsprite inspect``'s
 code runs on every mutant (see ``tests/engine/bundle/fuzz_kit.py``). Then the
-real command line, ``python -m precompute inspect`` (and ``build`` on
+real command line, ``python -m vsprite.precompute inspect`` (and ``build`` on
 ``.sprites`` mutants), runs on a sample, which must exit 0 or print one line
 without a traceback.
 
@@ -34,8 +34,8 @@ sys.path.insert(0, str(ROOT / "tests" / "engine" / "bundle"))
 
 
 def cli_check(command: str, path: Path, out_folder: Path) -> str | None:
-    """Run ``python -m precompute COMMAND path``; the problem as a string, or None."""
-    args = [sys.executable, "-m", "precompute", command, str(path)]
+    """Run ``python -m vsprite.precompute COMMAND path``; the problem as a string, or None."""
+    args = [sys.executable, "-m", "vsprite.precompute", command, str(path)]
     if command == "build":
         args += ["-o", str(out_folder / (path.stem + ".vsb"))]
     proc = subprocess.run(args, capture_output=True, text=True, cwd=ROOT, timeout=300)

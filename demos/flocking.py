@@ -9,7 +9,7 @@ Esc quits, Space pauses.
 
 import argparse
 
-import engine
+import vsprite
 
 
 def main():
@@ -21,16 +21,16 @@ def main():
     parser.add_argument("--frames", type=int, help="quit after this many frames")
     args = parser.parse_args()
 
-    bundle = engine.load_bundle(args.bundle)
-    world = engine.World(bundle, seed=1, temperature=0.2)
-    size = engine.app.school_scale(world, args.count)      # small fish for a big school
+    bundle = vsprite.load_bundle(args.bundle)
+    world = vsprite.World(bundle, seed=1, temperature=0.2)
+    size = vsprite.app.school_scale(world, args.count)      # small fish for a big school
     world.add(args.count, controller="flock", scale=size)
     world.add(args.predators, controller="flock", role="predator", scale=2.5 * size)
-    world.set_flocking(engine.app.school_settings(world.body_size * size))
+    world.set_flocking(vsprite.app.school_settings(world.body_size * size))
 
-    with engine.Window(title="vsprite: flocking") as window:
-        renderer = engine.Renderer(window.ctx, bundle, size=None,
-                                   background=engine.background_for(bundle))
+    with vsprite.Window(title="vsprite: flocking") as window:
+        renderer = vsprite.Renderer(window.ctx, bundle, size=None,
+                                   background=vsprite.background_for(bundle))
         paused = [False]
 
         def on_key(key, action, mods):
@@ -44,7 +44,7 @@ def main():
         def frame(dt):
             size = window.framebuffer_size
             alpha = world.advance(0.0 if paused[0] else dt)
-            renderer.render(engine.camera_for(world, size), world.draw_positions(alpha),
+            renderer.render(vsprite.camera_for(world, size), world.draw_positions(alpha),
                             world.sprite, scale=world.scale, target=window.framebuffer,
                             size=size, text=f"{window.fps:.0f} fps   {world.n} fish")
 
@@ -52,7 +52,4 @@ def main():
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except engine.VspriteError as exc:
-        raise SystemExit(f"flocking: {exc}")
+    vsprite.run_script(main)    # a bad bundle or no display: one line, exit 2

@@ -7,7 +7,7 @@ Arrows or WASD give the 8 compass directions; no key lets it play freely. Esc qu
 
 import argparse
 
-import engine
+import vsprite
 
 COMPASS = {(1, 0): "E", (1, 1): "NE", (0, 1): "N", (-1, 1): "NW", (-1, 0): "W",
            (-1, -1): "SW", (0, -1): "S", (1, -1): "SE"}
@@ -20,13 +20,13 @@ def main():
     parser.add_argument("--frames", type=int, help="quit after this many frames")
     args = parser.parse_args()
 
-    bundle = engine.load_bundle(args.bundle)
-    world = engine.World(bundle, seed=1)
+    bundle = vsprite.load_bundle(args.bundle)
+    world = vsprite.World(bundle, seed=1)
     world.add(1, controller="keyboard")
 
-    with engine.Window(title="vsprite: keyboard") as window:
-        renderer = engine.Renderer(window.ctx, bundle, size=None,
-                                   background=engine.background_for(bundle))
+    with vsprite.Window(title="vsprite: keyboard") as window:
+        renderer = vsprite.Renderer(window.ctx, bundle, size=None,
+                                   background=vsprite.background_for(bundle))
         window.on_key(lambda key, action, mods: key == "escape" and window.request_close())
 
         def frame(dt):
@@ -34,7 +34,7 @@ def main():
             goal = world.set_keys(window.pressed_keys)      # None: free play
             heading = "free" if goal is None else COMPASS[tuple(int(round(g)) for g in goal / abs(goal).max())]
             alpha = world.advance(dt)
-            renderer.render(engine.camera_for(world, size), world.draw_positions(alpha),
+            renderer.render(vsprite.camera_for(world, size), world.draw_positions(alpha),
                             world.sprite, scale=world.scale, target=window.framebuffer,
                             size=size, text=f"{window.fps:.0f} fps   goal {heading}")
 
@@ -42,7 +42,4 @@ def main():
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except engine.VspriteError as exc:
-        raise SystemExit(f"keyboard: {exc}")
+    vsprite.run_script(main)    # a bad bundle or no display: one line, exit 2

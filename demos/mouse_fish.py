@@ -7,7 +7,7 @@ Move the pointer: the fish turns and swims to it, then idles near it. Esc quits.
 
 import argparse
 
-import engine
+import vsprite
 
 
 def main():
@@ -17,18 +17,18 @@ def main():
     parser.add_argument("--frames", type=int, help="quit after this many frames")
     args = parser.parse_args()
 
-    bundle = engine.load_bundle(args.bundle)
-    world = engine.World(bundle, seed=1)
+    bundle = vsprite.load_bundle(args.bundle)
+    world = vsprite.World(bundle, seed=1)
     fish = world.add(1, controller="mouse")
 
-    with engine.Window(title="vsprite: mouse fish") as window:
-        renderer = engine.Renderer(window.ctx, bundle, size=None,
-                                   background=engine.background_for(bundle))
+    with vsprite.Window(title="vsprite: mouse fish") as window:
+        renderer = vsprite.Renderer(window.ctx, bundle, size=None,
+                                   background=vsprite.background_for(bundle))
         window.on_key(lambda key, action, mods: key == "escape" and window.request_close())
 
         def frame(dt):
             size = window.framebuffer_size
-            camera = engine.camera_for(world, size)
+            camera = vsprite.camera_for(world, size)
             # The pointer, on the plane the fish swims in.
             depth = float(world.position[fish[0], 2])
             world.set_pointer(camera.unproject_to_plane(*window.pointer, plane_z=depth))
@@ -40,7 +40,4 @@ def main():
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except engine.VspriteError as exc:
-        raise SystemExit(f"mouse_fish: {exc}")
+    vsprite.run_script(main)    # a bad bundle or no display: one line, exit 2

@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-import engine
+import vsprite
 
 
 def tinted(bundle):
@@ -25,7 +25,7 @@ def tinted(bundle):
     tiles[..., 0] = np.minimum(tiles[..., 3], tiles[..., 0] * 1.4 + 40 * (tiles[..., 3] / 255))
     tiles[..., 1:3] *= 0.6
     arrays["tiles"] = tiles.astype(np.uint8)
-    return engine.Bundle(bundle.meta, arrays)
+    return vsprite.Bundle(bundle.meta, arrays)
 
 
 def main():
@@ -37,16 +37,16 @@ def main():
     parser.add_argument("--frames", type=int, help="quit after this many frames")
     args = parser.parse_args()
 
-    fish = engine.load_bundle(args.fish)
-    other = engine.load_bundle(args.other) if args.other else tinted(fish)
-    world = engine.World([fish, other], seed=1)
+    fish = vsprite.load_bundle(args.fish)
+    other = vsprite.load_bundle(args.other) if args.other else tinted(fish)
+    world = vsprite.World([fish, other], seed=1)
     world.add(args.count, controller="flock", scale=0.5)
     world.add(3, controller="free", scale=1.5, bundle=other)
-    world.set_flocking(engine.app.school_settings(world.body_size * 0.5), species="apart")
+    world.set_flocking(vsprite.app.school_settings(world.body_size * 0.5), species="apart")
 
-    with engine.Window(title="vsprite: two species") as window:
-        renderer = engine.Renderer(window.ctx, world.bundles, size=None,
-                                   background=engine.background_for(fish))
+    with vsprite.Window(title="vsprite: two species") as window:
+        renderer = vsprite.Renderer(window.ctx, world.bundles, size=None,
+                                   background=vsprite.background_for(fish))
         window.on_key(lambda key, action, mods: window.request_close()
                       if action == "press" and key == "escape" else None)
 
@@ -55,7 +55,7 @@ def main():
         def frame(dt):
             size = window.framebuffer_size
             alpha = world.advance(dt)
-            renderer.render(engine.camera_for(world, size), world.draw_positions(alpha),
+            renderer.render(vsprite.camera_for(world, size), world.draw_positions(alpha),
                             world.sprite, scale=world.scale, bundle_index=world.bundle_index,
                             target=window.framebuffer, size=size,
                             text=f"{window.fps:.0f} fps   {counts[0]} + {counts[1]} fish")
@@ -64,7 +64,4 @@ def main():
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except engine.VspriteError as exc:
-        raise SystemExit(f"two_species: {exc}")
+    vsprite.run_script(main)    # a bad bundle or no display: one line, exit 2

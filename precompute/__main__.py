@@ -1,5 +1,5 @@
 import sys
 
-from precompute.cli import main
+from vsprite.precompute.cli import main
 
 sys.exit(main())

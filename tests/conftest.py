@@ -68,7 +68,7 @@ def gl():
     No skip when EGL is missing: CI installs Mesa, and a drawing test that
     quietly skipped would prove nothing.
     """
-    from engine.render import create_headless_context
+    from vsprite.render import create_headless_context
 
     ctx = create_headless_context()
     yield ctx

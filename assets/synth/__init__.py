@@ -2,7 +2,7 @@
 
 Scenes are listed in :data:`SCENES` (see ``_scenes.py``). The fish tank:
 
->>> from assets.synth import FishtankScene                    # doctest: +SKIP
+>>> from vsprite.assets.synth import FishtankScene                    # doctest: +SKIP
 >>> scene = FishtankScene(frames=300, seed=1, fish=2)         # doctest: +SKIP
 >>> frame, truth = scene.render(0)   # (H, W, 3) uint8, masks and centroids
 
@@ -12,7 +12,9 @@ Scenes are listed in :data:`SCENES` (see ``_scenes.py``). The fish tank:
 Importing this package is cheap; the numpy-based parts load on first use.
 """
 
-from engine._lazy import lazy_exports
+from typing import TYPE_CHECKING
+
+from vsprite.lazy import lazy_exports
 
 from ._scenes import SCENES, Scene, scene_names
 
@@ -31,6 +33,13 @@ _LAZY = {
     "load_floor_truth": "._floor",
     "write_floor": "._floor",
 }
+
+if TYPE_CHECKING:  # what static tools and IDEs follow; at run time each name
+    # loads on first use (tests/test_packaging.py keeps the two in step)
+    from ._fishtank import Camera, FishtankScene, FrameTruth, make_background, simulate_paths
+    from ._truth import FishtankTruth, load_truth, truth_path_for
+    from ._write import write_fishtank
+    from ._floor import FloorScene, FloorTruth, load_floor_truth, write_floor
 
 __all__ = ["SCENES", "Scene", "scene_names", *sorted(_LAZY)]
 

@@ -2,7 +2,7 @@
 
 A :class:`SynthClip` holds its frames in memory (``(N, H, W, 3)`` uint8), the
 frame rate and a dictionary of ground truth; :meth:`SynthClip.write` puts the
-frames through :func:`engine.io.open_video_writer` (mp4, GIF or a PNG folder) and
+frames through :func:`vsprite.io.open_video_writer` (mp4, GIF or a PNG folder) and
 the truth into ``NAME.truth.npz`` beside them. The raster helpers draw
 anti-aliased discs, segments and boxes by coverage, so motion is sub-pixel smooth.
 
@@ -54,9 +54,9 @@ class SynthClip:
         (Path, Path)
             The video and the ``.truth.npz`` file.
         """
-        from engine.io import progress as tqdm
+        from vsprite.io import progress as tqdm
 
-        from engine.io import atomic_output, check_output_path, open_video_writer
+        from vsprite.io import atomic_output, check_output_path, open_video_writer
 
         from ._truth import truth_path_for
 

@@ -243,9 +243,9 @@ def write_floor(path, frames: int = 300, seed: int = 1, size=(320, 240), fps: fl
 
     Returns ``(video path, truth path)``.
     """
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
-    from engine.io import check_output_path, open_video_writer
+    from vsprite.io import check_output_path, open_video_writer
 
     from ._truth import truth_path_for
 
@@ -274,9 +274,9 @@ def _encoded_background(scene: FloorScene, fps: float, quality: int, frames: int
     """
     import tempfile
 
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
-    from precompute.footage import open_footage
+    from vsprite.precompute.footage import open_footage
 
     with tempfile.TemporaryDirectory() as tmp:
         clip = Path(tmp) / "empty.mp4"
@@ -292,7 +292,7 @@ def _encoded_background(scene: FloorScene, fps: float, quality: int, frames: int
 
 
 def floor_arguments(p) -> None:
-    from engine.cli._types import bounded, footage_size, fraction, frame_count, output_fps, seed
+    from vsprite.cli.option_types import bounded, footage_size, fraction, frame_count, output_fps, seed
 
     p.add_argument("--frames", type=frame_count, default=300, help="number of frames (300)")
     p.add_argument("--seed", type=seed, default=1, help="random seed (default 1)")

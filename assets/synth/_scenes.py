@@ -40,7 +40,7 @@ class Scene:
 
 
 def _fishtank_arguments(p) -> None:
-    from engine.cli._types import bounded, footage_size, frame_count, output_fps, seed
+    from vsprite.cli.option_types import bounded, footage_size, frame_count, output_fps, seed
 
     p.add_argument("--frames", type=frame_count, default=1800,
                    help="number of frames (default 1800: 60 s at 30 fps)")
@@ -58,7 +58,7 @@ SCENES = {
         help="fish swimming in a tank in all 8 directions at varying depth "
              "(video + .truth.npz with masks, centroids, depths, velocities)",
         add_arguments=_fishtank_arguments,
-        write="assets.synth._write:write_fishtank_from_args",
+        write="vsprite.assets.synth._write:write_fishtank_from_args",
     ),
 }
 
@@ -76,7 +76,7 @@ SCENES["floor"] = Scene(
     help="a beetle on a wooden floor with a cast shadow, low-bitrate H.264, a long rest "
          "(video + .truth.npz with beetle and shadow masks and the true background)",
     add_arguments=_floor_arguments,
-    write="assets.synth._floor:write_floor_from_args",
+    write="vsprite.assets.synth._floor:write_floor_from_args",
 )
 
 # Clips with known structure for video textures (vsprite texture).
@@ -85,13 +85,13 @@ from . import _texture_scenes as _tex  # noqa: E402  (cheap: no numpy at import)
 SCENES.update({
     "pendulum": Scene("pendulum", "a pendulum that swings, slows and comes to rest while the "
                       "light dims (video + .truth.npz)", _tex.pendulum_arguments,
-                      "assets.synth._texture_scenes:write_pendulum"),
+                      "vsprite.assets.synth._texture_scenes:write_pendulum"),
     "periodic": Scene("periodic", "a strictly periodic motion plus noise (video + "
                       ".truth.npz with the period)", _tex.periodic_arguments,
-                      "assets.synth._texture_scenes:write_periodic"),
+                      "vsprite.assets.synth._texture_scenes:write_periodic"),
     "backforth": Scene("backforth", "a block sliding forward and back with pauses (video + "
                        ".truth.npz with the turning frames)", _tex.backforth_arguments,
-                       "assets.synth._texture_scenes:write_backforth"),
+                       "vsprite.assets.synth._texture_scenes:write_backforth"),
 })
 
 

@@ -3,7 +3,7 @@ video textures. Cheap to import (the rendering loads when a scene runs)."""
 
 from __future__ import annotations
 
-from engine.cli._types import bounded, footage_size, output_fps, positive_int, seed
+from vsprite.cli.option_types import bounded, footage_size, output_fps, positive_int, seed
 
 #: These clips are made in memory before they are written: frames x height x width
 #: x 3 bytes stay under this.
@@ -23,7 +23,7 @@ def _common(p, frames: int, size: str, fps: float) -> None:
 
 
 def _check_memory(args) -> None:
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     w, h = args.size
     if args.frames * w * h * 3 > MAX_CLIP_BYTES:

@@ -174,7 +174,7 @@ def write_truth_file(path, arrays: dict, meta: dict) -> Path:
 
     Fixed member timestamps: the same seed gives a byte-identical file.
     """
-    from engine.io import atomic_output
+    from vsprite.io import atomic_output
 
     arrays = dict(arrays)
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))

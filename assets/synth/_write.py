@@ -1,4 +1,4 @@
-"""Write synthetic scenes to disk: the video through ``engine.io`` plus the truth."""
+"""Write synthetic scenes to disk: the video through ``vsprite.io`` plus the truth."""
 
 from __future__ import annotations
 
@@ -27,9 +27,9 @@ def write_fishtank(path, frames: int = 1800, seed: int = 1, fish: int = 1, size=
     (Path, Path)
         The video and the truth file.
     """
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
-    from engine.io import check_output_path, open_video_writer
+    from vsprite.io import check_output_path, open_video_writer
 
     from ._fishtank import FishtankScene
 

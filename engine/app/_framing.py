@@ -21,7 +21,7 @@ def foreground_for(bundle, mask) -> list:
     """Foreground layers from a ``mask`` of the plate (``(H, W)``, non-zero where a
     foreground object is): for floor footage with the footage's camera, upright
     occluders at their own depths that hide only the sprites behind them
-    (:func:`~engine.render.occluders_from_mask`); otherwise the plate's masked
+    (:func:`~vsprite.render.occluders_from_mask`); otherwise the plate's masked
     pixels over the whole view, in front of every sprite."""
     plate = bundle.background
     if plate is None:
@@ -36,11 +36,11 @@ def foreground_for(bundle, mask) -> list:
 def camera_for(world, size=(1280, 720), fov_y: float = 40.0) -> Camera:
     """A camera that shows the whole tank of ``world`` in a ``size`` viewport.
 
-    Side-view footage with a background plate gets :func:`~engine.render.plate_camera`
-    when the tank's front face is the plate (:class:`~engine.World`'s default tank):
+    Side-view footage with a background plate gets :func:`~vsprite.render.plate_camera`
+    when the tank's front face is the plate (:class:`~vsprite.World`'s default tank):
     sprites then line up with the footage's background. Floor footage whose
     bundle records the footage's camera (meta ``camera``) gets that camera
-    (:func:`~engine.render.footage_camera`): the plate lines up with the floor and
+    (:func:`~vsprite.render.footage_camera`): the plate lines up with the floor and
     a creature where it was filmed is drawn at the size it had. Otherwise the camera
     frames the tank box, looking straight in for a side view and down onto the
     floor for ground-plane footage.

@@ -1,6 +1,6 @@
 """The demo behind ``vsprite play`` and ``vsprite render``: a tank of sprites, drawn.
 
-A :class:`Player` owns a :class:`~engine.sim.World` with its sprites, the camera
+A :class:`Player` owns a :class:`~vsprite.sim.World` with its sprites, the camera
 that looks into the tank and the inputs of the current controller. It runs either
 in a window (:meth:`Player.run_window`: Esc quits, Space pauses, F12 saves a
 screenshot, C cycles controllers) or headless (:meth:`Player.frames`), where the

@@ -38,7 +38,7 @@ def build_while_drawing(window, bundle, build, warm=None, text: str = STARTING_T
     bundle : Bundle
         Whose background plate the placeholder frames show.
     build : callable
-        Makes the thing that takes long (a :class:`~engine.app.Player`); touches no GL.
+        Makes the thing that takes long (a :class:`~vsprite.app.Player`); touches no GL.
     warm : callable, optional
         Called with ``build()``'s result on the same thread: e.g. one simulation
         step, so that the kernels of a step are compiled before the first frame.

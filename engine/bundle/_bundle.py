@@ -7,8 +7,8 @@ from pathlib import Path
 
 from ..errors import BundleError
 from ._container import read_container, read_meta, write_container
-from ._graph_file import GraphFile
-from ._schema import BUNDLE_SCHEMA
+from ._graph_file import Extent, GraphFile, MetaValue
+from .schema import BUNDLE_SCHEMA
 
 DEFAULT_BUNDLE_NAME = "fish.vsb"
 
@@ -17,7 +17,7 @@ def default_bundle_path() -> Path:
     """The fish bundle that ships with vsprite (``assets/fish.vsb``)."""
     from importlib.resources import files
 
-    return Path(os.fspath(files("assets") / DEFAULT_BUNDLE_NAME))
+    return Path(os.fspath(files("vsprite.assets") / DEFAULT_BUNDLE_NAME))
 
 
 class Bundle(GraphFile):
@@ -38,22 +38,11 @@ class Bundle(GraphFile):
             setattr(self, name, arrays.get(name))
 
     # Scalar settings, named as the runtime uses them.
-    @property
-    def n_sprites(self) -> int:
-        return int(self.tiles.shape[0])
-
-    @property
-    def tile_size(self) -> int:
-        return int(self.tiles.shape[1])
-
-    @property
-    def blend_frames(self) -> int:
-        return int(self.meta["blend_frames"])
-
-    @property
-    def tile_scale(self) -> float:
-        """Tile pixels per world unit (world unit = one source pixel at depth 1)."""
-        return float(self.meta["tile_scale"])
+    n_sprites = Extent("tiles", 0)
+    tile_size = Extent("tiles", 1)
+    blend_frames = MetaValue(int)
+    tile_scale = MetaValue(float, "Tile pixels per world unit (world unit = one source pixel "
+                                  "at depth 1).")
 
     def arrays(self) -> dict:
         """All arrays by name (shared, not copied)."""

@@ -32,8 +32,8 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import BundleError
-from ..io._atomic import atomic_output
-from ._meta import MAX_META_DEPTH, _shown, check_meta, nesting_depth
+from ..io import atomic_output
+from .meta import MAX_META_DEPTH, _shown, check_meta, nesting_depth
 
 FORMAT_NAME = "vsprite"
 #: Highest container format version this code reads and the version it writes.

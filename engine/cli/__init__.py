@@ -1,7 +1,7 @@
 """The engine's subcommands (``play``, ``render``), usable without ``precompute``.
 
-``vsprite`` (in ``precompute.cli``) registers these next to the precompute ones;
-``python -m engine`` offers them alone, for a game that ships only the runtime.
+``vsprite`` (in ``vsprite.precompute.cli``) registers these next to the precompute ones;
+``python -m vsprite`` offers them alone, for a game that ships only the runtime.
 """
 
 from __future__ import annotations
@@ -16,9 +16,24 @@ from ._run import EXIT_INTERRUPTED, run_command
 #: Modules defining one subcommand each: ``register(subparsers)`` adds a parser
 #: whose default ``func`` runs it. Keep imports in these modules cheap.
 ENGINE_COMMANDS = (
-    "engine.cli.play",
-    "engine.cli.render",
+    "vsprite.cli.play",
+    "vsprite.cli.render",
 )
+
+
+def run_script(main, prog: str | None = None):
+    """Run a script's ``main()`` the way vsprite's commands run: a
+    :class:`~vsprite.VspriteError` (a bad bundle, no display ...) prints
+    ``prog: error: MESSAGE`` and exits 2, Ctrl-C prints one line and exits 130,
+    with no traceback. ``prog`` defaults to the script's file name::
+
+        if __name__ == "__main__":
+            vsprite.run_script(main)
+    """
+    from pathlib import Path
+
+    prog = Path(sys.argv[0]).stem if prog is None else prog
+    sys.exit(run_command(lambda _args: main(), None, prog=prog))
 
 
 def add_commands(subparsers, modules) -> None:
@@ -33,7 +48,7 @@ def build_parser(prog: str, description: str, modules) -> argparse.ArgumentParse
     add_commands(sub, modules)
     # One set of conventions for all: every subcommand gets --version and -q here,
     # so a new one cannot miss them (tests/engine/cli/test_conventions.py checks).
-    from ._conventions import VersionAction, add_common_options, command_parsers
+    from .conventions import VersionAction, add_common_options, command_parsers
 
     parser.add_argument("--version", action=VersionAction)
     for name, command in command_parsers(parser):
@@ -48,7 +63,7 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
         if extras:
             # argparse reports these from the top parser ("vsprite: error:"); every
             # other option error names the subcommand, so this one does too.
-            from ._conventions import command_parsers
+            from .conventions import command_parsers
 
             commands = dict(command_parsers(parser))
             owner = commands.get(getattr(args, "command_name", None), parser)
@@ -63,7 +78,7 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
     if func is None:
         parser.print_help()
         return 0
-    from ._conventions import apply_common_options
+    from .conventions import apply_common_options
 
     apply_common_options(args)
     # Errors of the run read like argparse's: "vsprite make: error: ...".
@@ -72,7 +87,7 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
 
 
 def main(argv=None) -> int:
-    return run_main(lambda: build_parser("python -m engine", "Play and render vsprite "
+    return run_main(lambda: build_parser("python -m vsprite", "Play and render vsprite "
                                          "bundles.", ENGINE_COMMANDS),
                     sys.argv[1:] if argv is None else argv, "vsprite")
 

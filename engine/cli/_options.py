@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._types import bounded, creature_count, number_or_word, picture_size, seed
+from .option_types import bounded, creature_count, number_or_word, picture_size, seed
 
 
 def add_scene_options(parser: argparse.ArgumentParser, default_control: str) -> None:
     """The bundle and the demo tank: what to play, who steers, how many."""
-    from ..app._player import CONTROLS  # noqa: PLC0415  (cheap: no GL is touched)
+    from ..app import CONTROLS
 
     parser.add_argument("bundle", nargs="*", default=[], metavar="BUNDLE",
                         help="one or more .vsb sprite bundles sharing the tank (default, or "
@@ -64,7 +64,7 @@ def _read_mask(path):
 
 def bundle_paths(args) -> list:
     """The bundle files the options name (the one that ships with vsprite by default)."""
-    from ._conventions import bundle_file
+    from .conventions import bundle_file
 
     return [bundle_file(name) for name in args.bundle or ["default"]]
 
@@ -75,15 +75,15 @@ def bundle_path(args):
 
 
 def bundle_inputs(args) -> dict:
-    """``{label: path}`` of the bundles, for :func:`~engine.io.check_inputs_and_outputs`."""
+    """``{label: path}`` of the bundles, for :func:`~vsprite.io.check_inputs_and_outputs`."""
     paths = bundle_paths(args)
     return {("BUNDLE" if i == 0 else f"BUNDLE {i + 1}"): p for i, p in enumerate(paths)}
 
 
 def make_player(args, bundle=None):
     """Load the bundles (unless given, already loaded: one or a list) and build the
-    :class:`~engine.app.Player` the options describe."""
-    from ..app._player import Player
+    :class:`~vsprite.app.Player` the options describe."""
+    from ..app import Player
     from ..bundle import load_bundle
 
     if bundle is None:

@@ -18,7 +18,7 @@ def run_command(func, args, prog: str = "vsprite") -> int:
     half-written is left behind, and the line names any output that was complete
     before the interrupt. Any other exception is a bug and propagates.
     """
-    from ..io._atomic import finished_count
+    from ..io import finished_count
 
     mark = finished_count()
     try:
@@ -43,7 +43,7 @@ def run_command(func, args, prog: str = "vsprite") -> int:
 
 def _what_was_written(mark: int) -> str:
     """The truth after Ctrl-C: outputs already complete stay, nothing else changed."""
-    from ..io._atomic import finished_outputs
+    from ..io import finished_outputs
 
     done = finished_outputs(mark)
     if not done:

@@ -24,7 +24,7 @@ def register(subparsers):
     import argparse
 
     from ._options import add_scene_options
-    from ._types import frame_count, seconds
+    from .option_types import frame_count, seconds
 
     p = subparsers.add_parser("play", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -45,11 +45,11 @@ def register(subparsers):
 
 def run(args):
     from ..app import NoDisplayError, Window
-    from ..app._startup import build_while_drawing
+    from ..app import build_while_drawing
     from ..bundle import load_bundle
     from ..io import check_inputs_and_outputs
-    from ..io._video_writer import output_kind
-    from ._conventions import output_dir, result
+    from ..io import output_kind
+    from .conventions import output_dir, result
     from ._options import bundle_inputs, bundle_paths, make_player, render_clip
 
     if args.fallback_output is None:

@@ -16,7 +16,7 @@ def register(subparsers):
     import argparse
 
     from ._options import add_scene_options
-    from ._types import frame_count, output_fps
+    from .option_types import frame_count, output_fps
 
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -37,8 +37,8 @@ def register(subparsers):
 
 def run(args):
     from ..io import check_inputs_and_outputs, check_output_path
-    from ..io._video_writer import output_kind
-    from ._conventions import derived_output, result
+    from ..io import output_kind
+    from .conventions import derived_output, result
     from ._options import bundle_inputs, bundle_path, make_player, render_clip
 
     if args.output is None:

@@ -1,9 +1,10 @@
 """Writing files: atomic outputs, video/GIF/PNG-folder writers, progress on stderr."""
 
-from ._atomic import atomic_output, check_output_path
+from ._atomic import atomic_output, check_output_path, finished_count, finished_outputs
 from ._paths import check_inputs_and_outputs
 from ._progress import compile_notice, note, progress, set_quiet
-from ._video_writer import VideoWriter, open_video_writer
+from ._video_writer import VideoWriter, open_video_writer, output_kind
 
 __all__ = ["atomic_output", "check_output_path", "check_inputs_and_outputs", "VideoWriter",
-           "open_video_writer", "progress", "note", "set_quiet", "compile_notice"]
+           "open_video_writer", "output_kind", "progress", "note", "set_quiet", "compile_notice",
+           "finished_count", "finished_outputs"]

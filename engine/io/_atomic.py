@@ -35,7 +35,7 @@ from ..errors import VspriteError
 #: The file inside every folder vsprite writes: what kind of output it is and which
 #: files it wrote, so that replacing it can never delete anything of the user's.
 MARKER = ".vsprite-output.json"
-#: The kind of folder :func:`engine.io.open_video_writer` writes.
+#: The kind of folder :func:`vsprite.io.open_video_writer` writes.
 FRAMES_KIND = "png-frames"
 
 #: Outputs this process has put in place, in order (for a truthful Ctrl-C message).

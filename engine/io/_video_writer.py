@@ -3,7 +3,7 @@
 The format follows the output path: ``.mp4 .mov .mkv .avi .webm`` encode video,
 ``.gif`` writes an animated GIF, and a path with no suffix (or ending in ``/``)
 becomes a folder of numbered PNGs. All three are written atomically; a PNG
-folder carries a marker (``engine.io._atomic.MARKER``) so that a later run may
+folder carries a marker (``vsprite.io._atomic.MARKER``) so that a later run may
 replace it, while a folder of the user's is refused rather than deleted.
 """
 

@@ -12,18 +12,18 @@ its position. Pixel coordinates have the origin at the top-left, y down.
 
 Headless::
 
-    from engine.render import Renderer, create_headless_context, frame_box
+    from vsprite.render import Renderer, create_headless_context, frame_box
     ctx = create_headless_context()                      # EGL, no window
     renderer = Renderer(ctx, bundle, size=(1280, 720), background="plate", shadows=-200.0)
     camera = frame_box((-400, -200, -200), (400, 200, 200), size=(1280, 720))
     renderer.render(camera, positions, sprite_ids, mirror=mirror, text="fps 60")
     frame = renderer.read_pixels()                       # (720, 1280, 3) uint8, top row first
 
-In a window (:class:`engine.app.Window`), pass ``target=window.framebuffer`` and
+In a window (:class:`vsprite.app.Window`), pass ``target=window.framebuffer`` and
 ``size=window.framebuffer_size`` (and keep ``camera.size`` equal to it).
 
 Opaque scene objects (anything with ``draw(camera, target, size)`` that draws
-depth-tested with depth writes, such as :class:`engine.texture.TextureQuad`) go
+depth-tested with depth writes, such as :class:`vsprite.texture.TextureQuad`) go
 in ``renderer.scene`` or ``render(..., scene=[...])``. The frame is drawn in
 this order: clear, background, scene objects, shadows (hidden behind scene
 objects), sprites (back to front), foreground, text.

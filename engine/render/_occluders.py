@@ -2,7 +2,7 @@
 tripod), from a mask of the plate.
 
 Each connected part of the mask stands on the floor at its lowest row, so the
-footage's camera (:func:`~engine.render.footage_camera`) gives its depth the same
+footage's camera (:func:`~vsprite.render.footage_camera`) gives its depth the same
 way the extractor gives a creature's: ``depth = height / (row - horizon)``. The
 part becomes an upright world-space :class:`ImageLayer` at that depth, showing
 the plate's pixels under the mask; drawn depth-tested after the sprites, it

@@ -22,7 +22,7 @@ _ATTR_FORMATS = (("f", "3f"), ("f", "1f"), ("f", "1f"), ("i", "1i"))
 
 def load_shader(name: str) -> str:
     """Source of ``engine/render/shaders/NAME.glsl``."""
-    return (files("engine.render") / "shaders" / f"{name}.glsl").read_text(encoding="utf-8")
+    return (files("vsprite.render") / "shaders" / f"{name}.glsl").read_text(encoding="utf-8")
 
 
 def create_headless_context(backend: str = "egl"):
@@ -140,7 +140,7 @@ class Renderer:
     ----------
     ctx : moderngl.Context
         A headless context (:func:`create_headless_context`) or a window's.
-    bundle : engine.bundle.Bundle, or a list of them
+    bundle : vsprite.bundle.Bundle, or a list of them
         Supplies ``tiles`` (premultiplied RGBA), ``tile_bounds``, ``tile_scale`` and
         optionally the ``background`` plate. The billboard of a sprite is
         ``tile_size / tile_scale`` world units wide (times its per-instance scale).
@@ -187,7 +187,7 @@ class Renderer:
     scene : list
         Opaque scene objects drawn every frame after the background and before
         the shadows and sprites (see :meth:`render`), e.g. an
-        :class:`engine.texture.TextureQuad`; empty at first. Each has a method
+        :class:`vsprite.texture.TextureQuad`; empty at first. Each has a method
         ``draw(camera, target, size)`` that depth-tests and writes depth.
     """
 
@@ -438,7 +438,7 @@ class Renderer:
         scene : sequence, optional
             Opaque scene objects for this frame, drawn after :attr:`scene`'s. Each
             has a method ``draw(camera, target, size)`` that draws depth-tested
-            with depth writes (e.g. :meth:`engine.texture.TextureQuad.draw`). They
+            with depth writes (e.g. :meth:`vsprite.texture.TextureQuad.draw`). They
             are drawn after the background, so that sprites standing in front of
             them blend their soft rims over them (not over the background) and
             sprites behind them are hidden; shadows are depth-tested against them.

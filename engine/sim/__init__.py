@@ -9,8 +9,8 @@ fixed step at the footage's frame rate (:meth:`World.advance`), and
 
 Example
 -------
->>> from engine import load_bundle
->>> from engine.sim import World
+>>> from vsprite import load_bundle
+>>> from vsprite.sim import World
 >>> world = World(load_bundle(), seed=1)
 >>> fish = world.add(1, controller="mouse")
 >>> school = world.add(200, controller="flock")
@@ -36,7 +36,7 @@ BUNDLE --quality``).
 """
 
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
-from ._identity import DEFAULT_IDENTITY, IDENTITY_MODES
+from ._identity import DEFAULT_IDENTITY, IDENTITY_MODES, identity_graph
 from ._quality import QualityReport
 from ._quality import format_report as format_quality
 from ._quality import measure as measure_quality
@@ -45,4 +45,4 @@ from ._world import DEFAULT_NOVELTY, PARALLEL_MIN_SPRITES, RECENT_STEPS, World
 __all__ = ["World", "Controller", "Role", "FlockSettings", "keys_to_goal",
            "PARALLEL_MIN_SPRITES", "DEFAULT_NOVELTY", "RECENT_STEPS", "QualityReport",
            "measure_quality", "format_quality",
-           "IDENTITY_MODES", "DEFAULT_IDENTITY"]
+           "IDENTITY_MODES", "DEFAULT_IDENTITY", "identity_graph"]

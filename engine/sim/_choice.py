@@ -1,6 +1,6 @@
 """The greedy choice, decided ahead for every (level, sprite, direction).
 
-Read by the step (``engine.sim._step``) instead of comparing every out-edge when
+Read by the step (``vsprite.sim._step``) instead of comparing every out-edge when
 the temperature is 0.
 """
 
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 #: Segments of ``w`` per (level, sprite, direction) in the choice table.
 CHOICE_SEGMENTS = 3

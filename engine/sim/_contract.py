@@ -10,7 +10,7 @@ signature:
 - :class:`Tables`: the bundles' graph and direction tables in the layout the
   step reads (one id space over all bundles: ``World._kernel_tables``);
 - :class:`Grid`: the flocking grid and its strips, rebuilt every step
-  (``engine.sim._grid``);
+  (``vsprite.sim._grid``);
 - :class:`Memory`: the record of the choice and the novelty memory.
 
 The passes over them live in ``_grid`` (the grid and strips), ``_flocking``
@@ -37,14 +37,14 @@ import numpy as np
 # explicit setting wins.)
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
-# Controller modes (see engine.sim.Controller).
+# Controller modes (see vsprite.sim.Controller).
 MODE_FREE = 0
 MODE_KEYBOARD = 1
 MODE_MOUSE = 2
 MODE_FLOCK = 3
 MODE_SCRIPTED = 4
 
-# Flocking roles (see engine.sim.Role).
+# Flocking roles (see vsprite.sim.Role).
 ROLE_PREY = 0
 ROLE_PREDATOR = 1
 
@@ -166,7 +166,7 @@ Tables = namedtuple("Tables", ["velocity", "edge_offsets", "edge_target", "edge_
                                "directions", "dir_bin", "dir_inv_gap", "future", "free_future",
                                "choice_w", "choice_e", "free_best", "body_half"])
 
-#: The flocking grid (``engine.sim._grid``): ``cell_start`` (cells + 1,) int32,
+#: The flocking grid (``vsprite.sim._grid``): ``cell_start`` (cells + 1,) int32,
 #: the first slot of each cell; per sprite ``cell_of`` (n,) int32 and
 #: ``sprite_flags`` (n,) uint8 (``FLAG_*``); in grid order (slots) ``items``
 #: (n,) int32, the sprite ids, ``snapshot`` (SNAPSHOT_ROWS, n + STRIP_COPY)

@@ -11,7 +11,7 @@ gap wider than ``MAX_GAP_DEG``, with the bundle's direction term (times
 interpolate between the nearest two of the finer set.
 
 The solver is policy iteration, exact for this deterministic problem and a few
-rounds of ``O(E)`` each: the kernels of :mod:`engine.sim.policy`, which ``vsprite
+rounds of ``O(E)`` each: the kernels of :mod:`vsprite.sim.policy`, which ``vsprite
 build`` solves the bundle's own tables with, started from the greedy policy of
 the two neighbours' mean values.
 """

@@ -1,8 +1,8 @@
 """The drivers: several simulation steps of a whole world, on one thread or all.
 
 One step is three passes: the grid (only when some sprite flocks,
-``engine.sim._grid``), the flocking goals (``engine.sim._flocking``), and the
-step proper (``engine.sim._step``). The parallel driver (``prange``) and the
+``vsprite.sim._grid``), the flocking goals (``vsprite.sim._flocking``), and the
+step proper (``vsprite.sim._step``). The parallel driver (``prange``) and the
 serial one give identical trajectories (every layout, the strips included, is
 the same for any number of chunks). Small worlds use the serial driver, since
 starting a parallel loop costs more than stepping a few thousand sprites.
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._contract import GRID_PARALLEL_MIN, P_GRID_GU, P_GRID_GV, P_USE_GRID, PLAN_ROWS, STEP_BLOCK
 from ._flocking import flock_parallel, flock_range

@@ -1,4 +1,4 @@
-"""Reynolds flocking goals from the grid snapshot (``engine.sim._grid``).
+"""Reynolds flocking goals from the grid snapshot (``vsprite.sim._grid``).
 
 ``flock_range`` computes the goals of the flocking sprites whose turn it is
 (every sprite every ``P_FLOCK_EVERY`` steps, staggered), from the snapshot alone,
@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._contract import (FLOCK_LANES, P_APART, P_FEAR_R, P_FLOCK_EVERY, P_GRID_GU, P_GRID_GV,
                         P_GRID_INV, P_GRID_RING, P_GRID_U0, P_GRID_V0, P_HAS_PRED, P_HUNT_R,

@@ -6,7 +6,7 @@ every sprite's plane position, unit heading, species, role and flocking phase.
 Without predators, ``strip_bases`` and ``strip_build`` then copy the snapshot into
 strips: strip ``y`` holds grid rows ``y - ring .. y + ring`` interleaved column by
 column, so that all flocking candidates of a sprite in row ``y`` lie in one
-contiguous run (``engine.sim._flocking``). Every layout is the same for any number
+contiguous run (``vsprite.sim._flocking``). Every layout is the same for any number
 of chunks, so the serial and parallel builds give the same grid.
 """
 
@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._contract import (MODE_FLOCK, P_APART, P_GRID_GU, P_GRID_GV, P_GRID_INV, P_GRID_RING,
                         P_GRID_U0, P_GRID_V0, P_HAS_PRED, P_PLANE, PLANE_IMAGE, ROLE_PREDATOR,

@@ -26,7 +26,7 @@ steer anywhere.
 
 The step kernel is the same in every mode: the mode derives a graph from the
 bundle's, re-solves the bundle's value tables on it (the Bellman equations of
-FORMAT.md, with :mod:`engine.sim.policy`), and the World steers on those. A
+FORMAT.md, with :mod:`vsprite.sim.policy`), and the World steers on those. A
 bundle without the ``individual`` array (older builds, one creature) steers the
 same in every mode.
 
@@ -61,11 +61,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ..errors import VspriteError
 from .policy import backup, policy_iteration
 
-#: The identity modes of :class:`engine.sim.World` (``identity=``).
+#: The identity modes of :class:`vsprite.sim.World` (``identity=``).
 IDENTITY_MODES = ("free", "similar", "character")
 #: The World's default mode (chosen by measurement: see above).
 DEFAULT_IDENTITY = "similar"
@@ -90,7 +91,7 @@ class IdentityGraph:
     """What a mode derives from a bundle: a bundle to steer on, and its figures."""
 
     mode: str
-    derived: object                 # an engine.Bundle, or None: steer on the source itself
+    derived: object                 # an vsprite.Bundle, or None: steer on the source itself
     individual: np.ndarray          # (N,) i4, -1 unknown
     group: np.ndarray               # (N,) i4: the stand-alone core holding each sprite, -1 none
     individuals: int                # distinct known individuals
@@ -268,7 +269,7 @@ def _stand_alone_cores(bundle, source, target, allowed) -> np.ndarray:
 def _resolved(bundle, keep: np.ndarray, cost: np.ndarray):
     """A bundle with only the ``keep`` transitions at ``cost`` and its value
     tables solved anew on them (the bundle's direction terms unchanged)."""
-    from engine.bundle import Bundle
+    from vsprite.bundle import Bundle
 
     offsets = np.asarray(bundle.edge_offsets, np.int64)
     n = len(offsets) - 1

@@ -20,7 +20,7 @@ read from the bundle's runs:
 - **identity**: on bundles that record individuals, the share of the played
   transitions (of the repetition run) that show another individual than the
   step before, in the world's identity mode and in each mode; and how many
-  individuals can stand alone as characters (``engine.sim._identity``);
+  individuals can stand alone as characters (``vsprite.sim._identity``);
 - **pointer reach**: mouse sprites sent to random points of the playable area
   (the tank less half a body at each wall), points near every wall included:
   the share that ends up (the median over its last 60 steps) within one body

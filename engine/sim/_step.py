@@ -4,8 +4,8 @@
 controller, plus the steering that keeps it off the walls and obstacles; the
 blend-in bookkeeping; the choice of its next sprite from the direction tables
 (FORMAT.md, "How the runtime uses the tables"; the greedy choice comes decided
-ahead from ``engine.sim._choice``); and the move. It reads other sprites only
-through their flocking goals (``engine.sim._flocking``) and writes only each
+ahead from ``vsprite.sim._choice``); and the move. It reads other sprites only
+through their flocking goals (``vsprite.sim._flocking``) and writes only each
 sprite's own state, so any split into chunks gives the same result.
 
 Speed (notes for whoever changes these kernels; measured on the project's 2-core
@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._choice import (CHOICE_AT_ONE, CHOICE_AT_ZERO, CHOICE_COUNT, CHOICE_FIRST_SEGMENT,
                       CHOICE_SEGMENTS)
@@ -109,7 +110,7 @@ def step_range(start, stop, step, params, state, tables, obstacles, scratch, mem
     Per sprite: the goal from its controller (flocking goals come ready from
     ``state.flock_goal``) plus wall and obstacle steering; the blend-in
     bookkeeping; the choice of the next sprite; the move. ``state``, ``tables``
-    and ``memory`` are ``engine.sim._contract``'s structures; ``obstacles`` is
+    and ``memory`` are ``vsprite.sim._contract``'s structures; ``obstacles`` is
     (m, 3) plane centres and radii; ``scratch`` holds at least the largest
     out-degree plus ``PLAN_ROWS * STEP_BLOCK`` entries.
 

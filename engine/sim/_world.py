@@ -111,7 +111,7 @@ class World:
     Parameters
     ----------
     bundle : Bundle, or a list of them
-        A loaded sprite bundle (:func:`engine.load_bundle`), or several: one
+        A loaded sprite bundle (:func:`vsprite.load_bundle`), or several: one
         species each (a tank with fish and a crab), see :attr:`bundles` and
         :meth:`add`'s ``bundle``. The first decides the defaults (bounds, body
         size, radii) and the units of ``temperature`` and ``novelty``.
@@ -141,7 +141,7 @@ class World:
     max_direction_gap : float or None
         Degrees. Where two of the bundle's table directions are further apart,
         the world solves tables in between (once per bundle, see
-        ``engine.sim._directions``), so that goals between compass directions
+        ``vsprite.sim._directions``), so that goals between compass directions
         are steered as well as goals on them. None: the bundle's tables alone,
         interpolated as FORMAT.md says.
     wall_slide : bool
@@ -149,7 +149,7 @@ class World:
     identity : {"free", "similar", "character"}
         On bundles from several individuals: any transition, switches only
         between look-alikes, or each creature stays one individual where its
-        sprites cover the directions (``engine.sim._identity``).
+        sprites cover the directions (``vsprite.sim._identity``).
 
     Notes
     -----
@@ -281,7 +281,7 @@ class World:
         self._capacity = capacity
         self._state = K.State(**{name: self._arrays[name] for name in _STATE_FIELDS})
         self._memory = K.Memory(**{name: self._arrays[name] for name in K.Memory._fields})
-        # The flocking grid (engine.sim._grid; cell offsets and strips are
+        # The flocking grid (vsprite.sim._grid; cell offsets and strips are
         # sized in _prepare).
         self._grid = K.Grid(
             cell_start=np.zeros(2, np.int32), cell_of=np.zeros(capacity, np.int32),
@@ -297,7 +297,7 @@ class World:
 
     def _check_bundle(self, bundle) -> None:
         if not isinstance(bundle, Bundle):
-            raise VspriteError(f"World needs an engine.Bundle, got {type(bundle).__name__}")
+            raise VspriteError(f"World needs an vsprite.Bundle, got {type(bundle).__name__}")
         if bundle.path is None:
             # The loader validated files; an in-memory bundle is checked here,
             # before any kernel indexes with its arrays.
@@ -315,7 +315,7 @@ class World:
         if len(self._bundles) >= MAX_BUNDLES:
             raise VspriteError(f"a world holds at most {MAX_BUNDLES} bundles")
         # The identity mode steers on a graph derived from the bundle's
-        # (engine.sim._identity); "free" is the bundle itself.
+        # (vsprite.sim._identity); "free" is the bundle itself.
         identity = identity_graph(bundle, self._identity_mode)
         steered = identity.bundle
         if self._max_direction_gap is None:
@@ -431,7 +431,7 @@ class World:
                 raise VspriteError(f"bundle {int(bundle)} is outside this world's "
                                    f"0..{len(self._bundles) - 1}")
             return int(bundle)
-        raise VspriteError(f"bundle must be an engine.Bundle or an index into "
+        raise VspriteError(f"bundle must be an vsprite.Bundle or an index into "
                            f"world.bundles, got {type(bundle).__name__}")
 
     def __len__(self) -> int:
@@ -537,7 +537,7 @@ class World:
     @property
     def identity(self) -> str:
         """Who a played creature is (``"free"``, ``"similar"``, ``"character"``;
-        engine.sim._identity). Fixed at construction: it picks the tables."""
+        vsprite.sim._identity). Fixed at construction: it picks the tables."""
         return self._identity.mode
 
     @property
@@ -619,7 +619,7 @@ class World:
             if bg is not None:
                 # The plate is the tank's front face (z = 0, one world unit per plate
                 # pixel, as in the footage); the tank reaches back from it, so a
-                # camera lined up with the plate (engine.camera_for) sees all of it.
+                # camera lined up with the plate (vsprite.camera_for) sees all of it.
                 return (-width / 2, -height / 2, -depth), (width / 2, height / 2, 0.0)
             return (-width / 2, -height / 2, -depth / 2), (width / 2, height / 2, depth / 2)
         camera = self.bundle.meta.get("camera")

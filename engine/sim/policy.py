@@ -1,8 +1,8 @@
 """Kernels of the future-cost equations, shared by the build and the runtime.
 
 ``vsprite build`` solves the direction and free-play tables with them
-(``precompute.graph``), and the engine solves the extra in-between direction
-tables of a bundle at load with the same code (``engine.sim``), so the two can
+(``vsprite.precompute.graph``), and the engine solves the extra in-between direction
+tables of a bundle at load with the same code (``vsprite.sim``), so the two can
 never drift apart. Graphs are CSR edge lists: node ``i``'s edges are
 ``offsets[i]:offsets[i + 1]`` with ``target`` and ``cost`` per edge.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 
 @njit(cache=True, parallel=True)

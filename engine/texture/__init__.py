@@ -9,8 +9,8 @@ sprites: a fire in a fireplace next to the creature.
 
 Headless, in a few lines::
 
-    from engine.render import Camera, create_headless_context, read_framebuffer
-    from engine.texture import TexturePlayer, TextureQuad, load_texture
+    from vsprite.render import Camera, create_headless_context, read_framebuffer
+    from vsprite.texture import TexturePlayer, TextureQuad, load_texture
 
     ctx = create_headless_context()
     fire = load_texture("fire.vtx")
@@ -33,12 +33,12 @@ are hidden::
     renderer.scene.append(quad)                            # every frame from now on
     fbo = renderer.render(camera, positions, sprite_ids)   # or render(..., scene=[quad])
 
-In a window (``engine.app.Window``), pass the window's framebuffer as the
+In a window (``vsprite.app.Window``), pass the window's framebuffer as the
 renderer's ``target`` inside the frame callback, after advancing the player by
 the callback's ``dt``. A semi-transparent quad (``opacity < 1``) is drawn after
 ``render`` instead, into the framebuffer it returns (``quad.draw(camera, fbo)``).
 
-:func:`load_texture` validates the file (``engine.bundle.TEXTURE_SCHEMA``;
+:func:`load_texture` validates the file (``vsprite.bundle.TEXTURE_SCHEMA``;
 ``engine/bundle/FORMAT.md``, kind ``texture``). :func:`compose_sequence` gives
 the pictures of a whole :class:`PlaySequence` with the texture's cross-fades, which
 is how ``vsprite texture`` renders its video output.

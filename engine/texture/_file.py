@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..bundle import TEXTURE_SCHEMA, read_container, validate, write_container
-from ..bundle._graph_file import GraphFile
-from ..bundle._schema import TEXTURE_MODES
+from ..bundle import Extent, GraphFile, MetaValue
+from ..bundle.schema import TEXTURE_MODES
 
 #: Arrays deflated on save: frames compress well, graphs are small anyway.
 COMPRESSED_ARRAYS = ("frames",)
@@ -55,9 +55,7 @@ class VideoTexture(GraphFile):
         self.loop_frames = arrays.get("loop_frames")
         self.loop_cost = arrays.get("loop_cost")
 
-    @property
-    def n_frames(self) -> int:
-        return int(self.frames.shape[0])
+    n_frames = Extent("frames", 0)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -79,24 +77,12 @@ class VideoTexture(GraphFile):
             out += ["symmetric", "hybrid"]
         return tuple(m for m in TEXTURE_MODES if m in out)
 
-    @property
-    def start(self) -> int:
-        """Frame where playback starts (inside the graph's closed component)."""
-        return int(self.meta.get("start", 0))
-
-    @property
-    def crossfade(self) -> int:
-        """Frames blended after a weak jump (0: hard cuts)."""
-        return int(self.meta.get("crossfade", 0))
-
-    @property
-    def fade_cost(self) -> float:
-        """Jumps costlier than this (edge-cost units) are cross-faded."""
-        return float(self.meta.get("fade_cost", 0.0))
-
-    @property
-    def reversal_increment(self) -> float:
-        return float(self.meta.get("reversal_increment", 0.1))
+    start = MetaValue(int, "Frame where playback starts (inside the graph's closed component).",
+                      default=0)
+    crossfade = MetaValue(int, "Frames blended after a weak jump (0: hard cuts).", default=0)
+    fade_cost = MetaValue(float, "Jumps costlier than this (edge-cost units) are cross-faded.",
+                          default=0.0)
+    reversal_increment = MetaValue(float, default=0.1)
 
     def arrays(self) -> dict:
         """All arrays by name (shared, not copied)."""
@@ -141,7 +127,7 @@ def load_texture(path) -> VideoTexture:
 
     Raises
     ------
-    engine.BundleError
+    vsprite.BundleError
         One line naming the file: missing, corrupt, another kind, or any array
         of the wrong dtype, shape or range.
     """

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ..errors import VspriteError
 
@@ -228,7 +229,7 @@ class PlaySequence:
 
 
 class TexturePlayer:
-    """Plays a :class:`~engine.texture.VideoTexture` step by step, at its frame rate.
+    """Plays a :class:`~vsprite.texture.VideoTexture` step by step, at its frame rate.
 
     Parameters
     ----------

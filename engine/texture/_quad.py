@@ -47,7 +47,7 @@ class TextureQuad:
     Parameters
     ----------
     ctx : moderngl.Context
-        A headless context (:func:`engine.render.create_headless_context`) or a
+        A headless context (:func:`vsprite.render.create_headless_context`) or a
         window's (``Window.ctx``); the same one the sprite renderer uses.
     texture : VideoTexture or (width, height)
         Gives the picture size in pixels (and the first picture).
@@ -146,7 +146,7 @@ class TextureQuad:
 
         Parameters
         ----------
-        camera : engine.render.Camera
+        camera : vsprite.render.Camera
         target : moderngl.Framebuffer, optional
             E.g. ``ctx.screen``; the renderer passes its target when the quad is
             one of its scene objects.

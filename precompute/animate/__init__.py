@@ -18,12 +18,12 @@ Searches
     backward into every node), :class:`HillClimber` (subsequence replacement,
     several sprites in turns), and :func:`plan_scene` which runs them -> :class:`Plan`.
 Output
-    :func:`render_plan` draws a plan with :class:`engine.render.Renderer`.
+    :func:`render_plan` draws a plan with :class:`vsprite.render.Renderer`.
 
 Example
 -------
->>> from engine import load_bundle
->>> from precompute.animate import load_scene, plan_scene, render_plan
+>>> from vsprite import load_bundle
+>>> from vsprite.precompute.animate import load_scene, plan_scene, render_plan
 >>> scene = load_scene("demos/scenes/follow_curve.toml")          # doctest: +SKIP
 >>> plan = plan_scene(scene, load_bundle())                         # doctest: +SKIP
 >>> render_plan(plan, "fish.mp4")                                   # doctest: +SKIP

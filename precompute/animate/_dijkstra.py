@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 
 # ------------------------------------------------------------------------------ heap

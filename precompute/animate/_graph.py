@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 
 @dataclass

@@ -171,7 +171,7 @@ def plan_scene(scene, bundle, progress: bool | None = None, problem: Problem | N
     The same scene, bundle and seed give the same plan, unless the time budget
     cuts hill climbing short (how far it gets then depends on the machine).
     """
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
     settings = replace(scene.search, **overrides) if overrides else scene.search
     t0 = time.perf_counter()

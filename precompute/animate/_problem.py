@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 from . import _terms as T
 from ._curves import make_curve
@@ -18,7 +18,7 @@ class Problem:
     Attributes
     ----------
     scene : Scene
-    bundle : engine.bundle.Bundle
+    bundle : vsprite.bundle.Bundle
     graph : AnimGraph
         With backward nodes if any constraint allows backward playback.
     fps : float

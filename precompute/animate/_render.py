@@ -9,7 +9,7 @@ _DEFAULT_COLOUR = (0.08, 0.10, 0.14)
 
 
 def scene_camera(plan):
-    """The camera of the scene (a :class:`engine.render.Camera`).
+    """The camera of the scene (a :class:`vsprite.render.Camera`).
 
     ``fixed``: the scene's position and target. ``box``: frames a rectangle of the
     motion plane (``"plate"``: the background plate's, one world unit per plate
@@ -22,7 +22,7 @@ def scene_camera(plan):
     ``direction`` (default: straight on for an image-plane bundle, from above and
     in front for a ground plane).
     """
-    from engine.render import Camera, frame_box
+    from vsprite.render import Camera, frame_box
 
     p = plan.problem
     cam = p.scene.camera
@@ -38,7 +38,7 @@ def scene_camera(plan):
                 and p.bundle.meta.get("frame_size"):
             # Floor footage: the footage's own camera lines the plate up with the
             # floor (a motion-plane point (X, F) is where the footage showed it).
-            from engine.render import footage_camera
+            from vsprite.render import footage_camera
             return footage_camera(footage, p.bundle.meta["frame_size"], size)
         if cam.box == "plate":
             plate = getattr(p.bundle, "background", None)
@@ -109,9 +109,9 @@ def frame_schedule(plan, fps: float | None = None):
 
 def render_frames(plan, ctx=None, fps=None, progress: bool | None = None):
     """Yield the rendered frames of a plan as ``(H, W, 3)`` uint8 arrays."""
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
-    from engine.render import Renderer, create_headless_context
+    from vsprite.render import Renderer, create_headless_context
 
     p = plan.problem
     own_ctx = ctx is None
@@ -149,7 +149,7 @@ def render_plan(plan, output, fps=None, ctx=None, progress: bool | None = None) 
     VspriteError
         No OpenGL context, or an output path that cannot be written.
     """
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     _, _, fps = frame_schedule(plan, fps)
     with open_video_writer(output, fps) as writer:

@@ -6,7 +6,7 @@ location, path, ...)``. The scene format is documented in ``demos/scenes/README.
 
 The parser checks everything that needs no bundle; what needs one (a start sprite
 index in range, body-length units) is checked when a problem is built from the
-scene and bundle (:func:`precompute.animate.build_problem`), through
+scene and bundle (:func:`vsprite.precompute.animate.build_problem`), through
 :meth:`Scene.error`, which keeps the line numbers.
 """
 
@@ -17,7 +17,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 from ._curves import CURVES, on_curve_count
 from ._toml_lines import format_path, key_lines, line_of

@@ -23,21 +23,21 @@ run `vsprite COMMAND --help` for the options of one command. Every command takes
 #: Modules defining one subcommand each, in the order `vsprite --help` lists them.
 #: The engine's own (play, render) come after make/inspect, before texture/animate.
 PRECOMPUTE_COMMANDS = (
-    "precompute.cli.synth",
-    "precompute.cli.extract",
-    "precompute.cli.build",
-    "precompute.cli.make",
-    "precompute.cli.inspect",
+    "vsprite.precompute.cli.synth",
+    "vsprite.precompute.cli.extract",
+    "vsprite.precompute.cli.build",
+    "vsprite.precompute.cli.make",
+    "vsprite.precompute.cli.inspect",
 )
 OFFLINE_COMMANDS = (
-    "precompute.cli.texture",
-    "precompute.cli.animate",
+    "vsprite.precompute.cli.texture",
+    "vsprite.precompute.cli.animate",
 )
 
 
 def make_parser():
     """The ``vsprite`` parser with every subcommand (tests walk it for the conventions)."""
-    from engine.cli import ENGINE_COMMANDS, build_parser
+    from vsprite.cli import ENGINE_COMMANDS, build_parser
 
     modules = PRECOMPUTE_COMMANDS + ENGINE_COMMANDS + OFFLINE_COMMANDS
     return build_parser("vsprite", DESCRIPTION, modules)
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     if startup.interrupted:
         print("vsprite: interrupted; nothing was written", file=sys.stderr)
         return 130
-    from engine.cli import dispatch
+    from vsprite.cli import dispatch
 
     return dispatch(parser, argv, "vsprite")
 

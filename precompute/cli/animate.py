@@ -23,7 +23,7 @@ examples:
 
 
 def register(subparsers):
-    from engine.cli._types import bounded, output_fps, picture_size, seed
+    from vsprite.cli.option_types import bounded, output_fps, picture_size, seed
 
     p = subparsers.add_parser("animate", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -56,7 +56,7 @@ def register(subparsers):
 
 
 def _overrides(args):
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     out = {}
     checks = [("seed", "--seed", lambda v: v >= 0), ("beam_width", "--beam-width",
@@ -79,12 +79,12 @@ def run(args):
     from dataclasses import replace
     from pathlib import Path
 
-    from engine.bundle import load_bundle
-    from engine.io import atomic_output, check_inputs_and_outputs, check_output_path
-    from engine.io._video_writer import output_kind
-    from precompute.animate import build_problem, load_scene, plan_scene, render_plan
+    from vsprite.bundle import load_bundle
+    from vsprite.io import atomic_output, check_inputs_and_outputs, check_output_path
+    from vsprite.io import output_kind
+    from vsprite.precompute.animate import build_problem, load_scene, plan_scene, render_plan
 
-    from engine.cli._conventions import bundle_file, derived_output, result
+    from vsprite.cli.conventions import bundle_file, derived_output, result
 
     if not (args.output or args.plan or args.report):
         args.output = str(derived_output(args.scene, ".mp4", here=True))

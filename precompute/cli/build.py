@@ -16,13 +16,13 @@ component (so no walk dead-ends), and solves the future-cost tables: free play,
 one table per compass direction, and the blend-in tables for changing direction.
 """
 
-# Defaults live in precompute.graph.BuildOptions (a module without heavy imports);
+# Defaults live in vsprite.precompute.graph.BuildOptions (a module without heavy imports);
 # the flags read them from there.
 
 
 def _defaults():
-    from precompute.costs import CostWeights
-    from precompute.graph import BuildOptions
+    from vsprite.precompute.costs import CostWeights
+    from vsprite.precompute.graph import BuildOptions
 
     return BuildOptions(), CostWeights()
 
@@ -41,7 +41,7 @@ def add_build_options(parser: argparse.ArgumentParser) -> None:
     Options whose flag the parser already has (``--seed`` in ``vsprite make``) are
     shared rather than added twice.
     """
-    from engine.cli._types import bounded, discount, seed, weight
+    from vsprite.cli.option_types import bounded, discount, seed, weight
 
     opts, weights = _defaults()
     group = parser.add_argument_group("build: transition costs")
@@ -116,10 +116,10 @@ def add_build_options(parser: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(args):
-    """The :class:`~precompute.graph.BuildOptions` given by parsed arguments."""
-    from precompute.costs import CostWeights
-    from precompute.graph import BuildOptions
-    from engine.errors import VspriteError
+    """The :class:`~vsprite.precompute.graph.BuildOptions` given by parsed arguments."""
+    from vsprite.precompute.costs import CostWeights
+    from vsprite.precompute.graph import BuildOptions
+    from vsprite.errors import VspriteError
 
     try:
         weights = CostWeights(image=args.image_weight, alpha=args.alpha_weight,
@@ -167,10 +167,10 @@ def build_from_args(args, sprites, source: str | None = None, command: str = "bu
 
     Returns
     -------
-    precompute.graph.BuiltBundle
+    vsprite.precompute.graph.BuiltBundle
         ``.meta``, ``.arrays``; ``.save(path)`` writes it atomically.
     """
-    from precompute.graph import build_bundle, cluster
+    from vsprite.precompute.graph import build_bundle, cluster
 
     options = options_from_args(args)
     scheduler, workers = getattr(args, "scheduler", None), getattr(args, "workers", None)
@@ -197,7 +197,7 @@ def check_derived(meta: dict, source) -> None:
     """
     import math
 
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     for key, (low, high) in DERIVED_LIMITS.items():
         if key not in meta:
@@ -234,8 +234,8 @@ def register(subparsers):
 def run(args):
     from pathlib import Path
 
-    from engine.io import check_inputs_and_outputs, check_output_path
-    from precompute.extract._sprites_file import load_sprites
+    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.precompute.extract import load_sprites
 
     source = Path(args.sprites)
     output = Path(args.output) if args.output else source.with_suffix(".vsb")

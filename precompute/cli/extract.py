@@ -25,8 +25,8 @@ def add_extract_options(parser) -> None:
 
     Not added: the positional input and ``-o`` (each command has its own).
     """
-    from engine.cli._types import bounded, positive_float, positive_int
-    from precompute.footage import add_footage_options
+    from vsprite.cli.option_types import bounded, positive_float, positive_int
+    from vsprite.precompute.footage import add_footage_options
 
     add_footage_options(parser)
     g = parser.add_argument_group("extraction")
@@ -83,13 +83,13 @@ def extract_from_args(args, input_path):
     """Run extraction with the options of :func:`add_extract_options`.
 
     Shows progress bars and prints the closing summary to stderr; returns the
-    :class:`~precompute.extract.SpriteSet` without writing it.
+    :class:`~vsprite.precompute.extract.SpriteSet` without writing it.
     """
     import sys
 
-    from engine.io import note
-    from precompute.extract import extract_sprites
-    from precompute.footage import resolve_range
+    from vsprite.io import note
+    from vsprite.precompute.extract import extract_sprites
+    from vsprite.precompute.footage import resolve_range
 
     resolve_range(args, input_path)  # --start 12.5 / 1:02 / #300 -> frame numbers
     options = extract_options(args)
@@ -105,7 +105,7 @@ def extract_from_args(args, input_path):
     if str(sprites.meta.get("plane_evidence", "")).startswith("--plane auto"):
         note(sprites.meta["plane_evidence"])
     note(sprites.stats.summary(mirrored))
-    from precompute.extract import quality_warnings
+    from vsprite.precompute.extract import quality_warnings
 
     for line in quality_warnings(sprites):
         print(f"vsprite: warning: {line}", file=sys.stderr)
@@ -126,9 +126,9 @@ def register(subparsers):
 
 
 def run(args):
-    from engine.cli._conventions import derived_output, result
-    from engine.io import check_inputs_and_outputs, check_output_path
-    from precompute.extract import save_sprites
+    from vsprite.cli.conventions import derived_output, result
+    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.precompute.extract import save_sprites
 
     if args.output is None:
         args.output = str(derived_output(args.input, ".sprites"))

@@ -8,9 +8,9 @@ HELP = "summarise a .sprites, .vsb or .vtx file (--json, --sheet, --plots)"
 
 #: kind -> "module:function"; each function takes (path, args) and prints.
 DESCRIBERS = {
-    "sprites": "precompute.extract.report:describe",
-    "bundle": "precompute.graph.report:describe",
-    "texture": "precompute.texture.report:describe",
+    "sprites": "vsprite.precompute.extract.report:describe",
+    "bundle": "vsprite.precompute.graph.report:describe",
+    "texture": "vsprite.precompute.texture.report:describe",
 }
 
 
@@ -31,10 +31,10 @@ def register(subparsers):
 
 
 def run(args):
-    from engine.bundle import file_kind
-    from engine.errors import VspriteError
-    from engine.cli._conventions import bundle_file
-    from engine.io import check_inputs_and_outputs
+    from vsprite.bundle import file_kind
+    from vsprite.errors import VspriteError
+    from vsprite.cli.conventions import bundle_file
+    from vsprite.io import check_inputs_and_outputs
 
     args.file = str(bundle_file(args.file))  # 'default': the fish that ships
     check_inputs_and_outputs({"FILE": args.file}, {"--sheet": args.sheet, "--plots": args.plots})
@@ -45,7 +45,7 @@ def run(args):
     kind = file_kind(args.file)
     target = DESCRIBERS.get(kind)
     if getattr(args, "quality", False) and kind == "bundle":
-        target = "precompute.graph.quality:describe"
+        target = "vsprite.precompute.graph.quality:describe"
     if target is None:
         raise VspriteError(f"{args.file}: unknown vsprite file kind {kind!r}")
     module, func = target.split(":")
@@ -65,8 +65,8 @@ def check_sheet_path(sheet) -> None:
     """``--sheet`` writes a PNG: refuse another suffix (a PNG named .txt or .vsb)."""
     from pathlib import Path
 
-    from engine.errors import VspriteError
-    from engine.io import check_output_path
+    from vsprite.errors import VspriteError
+    from vsprite.io import check_output_path
 
     if Path(sheet).suffix.lower() != ".png":
         raise VspriteError(f"{sheet}: --sheet writes a PNG image; give a name ending in .png")
@@ -78,7 +78,7 @@ def check_plots_folder(folder) -> None:
     import os
     from pathlib import Path
 
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     folder = Path(folder)
     if folder.exists():

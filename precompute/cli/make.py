@@ -28,12 +28,12 @@ def register(subparsers):
     p.add_argument("--keep-sprites", metavar="SPRITES",
                    help="also write the extracted sprites to this .sprites file")
     try:
-        from precompute.cli.extract import add_extract_options
+        from vsprite.precompute.cli.extract import add_extract_options
     except ImportError:  # extraction not installed: `make` reports it when run
         add_extract_options = None
     if add_extract_options is not None:
         add_extract_options(p)
-    from precompute.cli.build import add_build_options
+    from vsprite.precompute.cli.build import add_build_options
 
     add_build_options(p)
     p.set_defaults(func=run)
@@ -42,13 +42,13 @@ def register(subparsers):
 def run(args):
     from pathlib import Path
 
-    from engine.errors import VspriteError
-    from engine.io import check_inputs_and_outputs, check_output_path
-    from precompute.cli.build import (build_from_args, check_derived, options_from_args,
+    from vsprite.errors import VspriteError
+    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.precompute.cli.build import (build_from_args, check_derived, options_from_args,
                                       summary_line)
 
     try:
-        from precompute.cli.extract import extract_from_args
+        from vsprite.precompute.cli.extract import extract_from_args
     except ImportError:
         raise VspriteError("vsprite make: sprite extraction is not available in this "
                            "installation") from None
@@ -61,7 +61,7 @@ def run(args):
         check_output_path(args.keep_sprites)
     sprites = extract_from_args(args, video)
     if args.keep_sprites:
-        from precompute.extract._sprites_file import save_sprites
+        from vsprite.precompute.extract import save_sprites
 
         save_sprites(args.keep_sprites, sprites.meta, sprites.arrays())
     built = build_from_args(args, sprites, source=str(video), command="make")

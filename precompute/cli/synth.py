@@ -6,7 +6,7 @@ HELP = "generate synthetic footage with ground truth (e.g. `vsprite synth fishta
 
 
 def register(subparsers):
-    from assets.synth import SCENES
+    from vsprite.assets.synth import SCENES
 
     p = subparsers.add_parser("synth", help=HELP, description=HELP)
     scenes = p.add_subparsers(title="scenes", metavar="SCENE", dest="scene")
@@ -28,11 +28,11 @@ def _no_scene(args):
 
 
 def run(args):
-    from assets.synth import SCENES
-    from assets.synth._truth import truth_path_for
-    from engine.io import check_inputs_and_outputs, check_output_path
-    from engine.cli._conventions import derived_output, result
-    from engine.io._video_writer import output_kind
+    from vsprite.assets.synth import SCENES
+    from vsprite.assets.synth import truth_path_for
+    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.cli.conventions import derived_output, result
+    from vsprite.io import output_kind
 
     if args.output is None:
         args.output = str(derived_output(args.scene, ".mp4", here=True))

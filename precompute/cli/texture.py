@@ -32,14 +32,14 @@ instead, frames included, for the engine to play on a quad in a 3D scene:
 
 
 def _defaults():
-    from precompute.texture._options import TextureOptions
+    from vsprite.precompute.texture import TextureOptions
 
     return TextureOptions()
 
 
 def register(subparsers):
-    from engine.cli._types import bounded, discount, fraction, seconds, seed
-    from precompute.footage import add_footage_options
+    from vsprite.cli.option_types import bounded, discount, fraction, seconds, seed
+    from vsprite.precompute.footage import add_footage_options
 
     opts = _defaults()
     p = subparsers.add_parser("texture", help=HELP, description=DESCRIPTION,
@@ -127,8 +127,8 @@ def register(subparsers):
 
 
 def options_from_args(args):
-    """The :class:`~precompute.texture.TextureOptions` of parsed arguments."""
-    from precompute.texture import TextureOptions
+    """The :class:`~vsprite.precompute.texture.TextureOptions` of parsed arguments."""
+    from vsprite.precompute.texture import TextureOptions
 
     options = TextureOptions(
         window=args.window, top_k=args.top_k, local_window=args.local_window,
@@ -145,7 +145,7 @@ def options_from_args(args):
 def read_clip(footage, progress: bool | None = None):
     """All frames of an opened clip as one ``(N, H, W, 3)`` uint8 array."""
     import numpy as np
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
     total = footage.frame_count
     frames = [rgb for _, rgb in tqdm(footage.frames(prefetch=8), total=total, desc="reading",
@@ -161,13 +161,13 @@ def run(args):
     import sys
     from pathlib import Path
 
-    from engine.errors import VspriteError
-    from engine.io import check_inputs_and_outputs, check_output_path
-    from engine.io._video_writer import output_kind
-    from precompute.footage import footage_from_args
-    from precompute.texture import analyse, build_texture, output_sequence, write_video
+    from vsprite.errors import VspriteError
+    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.io import output_kind
+    from vsprite.precompute.footage import footage_from_args
+    from vsprite.precompute.texture import analyse, build_texture, output_sequence, write_video
 
-    from engine.cli._conventions import derived_output
+    from vsprite.cli.conventions import derived_output
 
     options = options_from_args(args)
     if args.output is None:

@@ -52,11 +52,11 @@ Windows and run breaks
     ``next_in_run[i]`` is true when frame ``i+1`` followed frame ``i`` in the
     source; pass all true but the last for one continuous clip.
 
-The candidates feed :mod:`precompute.graph` (pruning, strongly connected
+The candidates feed :mod:`vsprite.precompute.graph` (pruning, strongly connected
 component, value iteration), which is generic over nodes with CSR out-edges.
 A whole-frame video texture, for example:
 
->>> from precompute import costs, graph                                  # doctest: +SKIP
+>>> from vsprite.precompute import costs, graph                                  # doctest: +SKIP
 >>> d = costs.distance_matrix(costs.frame_features(frames))   # (N, N) float32
 >>> c = costs.transition_cost_matrix(d, 1, next_in_run)       # two-tap window
 >>> cand = costs.topk_from_matrix(c, next_in_run, k=20, local_window=5)
@@ -70,7 +70,9 @@ Units: with the default weights a distance is an RMS per-pixel difference
 sprites and of frames of any size are comparable.
 """
 
-from engine._lazy import lazy_exports
+from typing import TYPE_CHECKING
+
+from vsprite.lazy import lazy_exports
 
 from ._weights import CostWeights
 
@@ -88,6 +90,16 @@ _LAZY = {
     "binomial_weights": "._window", "run_bounds": "._window", "window_filter": "._window",
     "transition_cost_matrix": "._window",
 }
+
+if TYPE_CHECKING:  # what static tools and IDEs follow; at run time each name
+    # loads on first use (tests/test_packaging.py keeps the two in step)
+    from ._features import TileFeatures, frame_features, sprite_features
+    from ._topk import (
+        Candidates, DEFAULT_BLOCK_BUDGET, block_rows_for, distance_matrix, topk_from_matrix,
+        transition_topk)
+    from ._candidates import candidate_chunk, fast_transition_topk, prepare_candidates
+    from ._pairs import pair_distances, successor_distances
+    from ._window import binomial_weights, run_bounds, transition_cost_matrix, window_filter
 
 __all__ = ["CostWeights", *_LAZY]
 

@@ -42,7 +42,7 @@ differ from the float32 Gram-matrix costs of the exact path in the last bits
 (near-ties may swap places). Sprites are independent: a chunk of rows needs
 only the shared :class:`CandidateProblem`, and its result does not depend on
 the chunking or the thread count, which is what lets a Dask cluster build the
-same bundle (:mod:`precompute.graph._distributed`).
+same bundle (:mod:`vsprite.precompute.graph._distributed`).
 """
 
 from __future__ import annotations
@@ -50,11 +50,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numba
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 import numpy as np
 from numba import njit, prange
 
 from ._features import TileFeatures
-from ._topk import Candidates, _offer_row
+from ._topk import Candidates, _offer_row, insert_ranked
 from ._window import binomial_weights, run_bounds
 
 #: Columns of the projection (``d``). On 64 px fish tiles 32 keep ~93 % of the
@@ -252,7 +253,7 @@ def fast_transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int
     ``oversample`` (lower-bound candidates per sprite, in multiples of ``k``).
     ``map_chunks(problem)``, when given, returns ``[candidate_chunk(problem,
     rows) for rows in problem.chunks(size)]`` for a chunk size of its choice,
-    computed elsewhere (:func:`precompute.graph.dask_chunk_mapper` on a Dask
+    computed elsewhere (:func:`vsprite.precompute.graph.dask_chunk_mapper` on a Dask
     cluster); chunks are independent, so the result is the same.
     """
     problem = prepare_candidates(features, next_in_run, k, half_width, local_window, dims,
@@ -260,7 +261,7 @@ def fast_transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int
     if map_chunks is not None:
         parts = map_chunks(problem)
     else:
-        from engine.io import progress as progress_bar
+        from vsprite.io import progress as progress_bar
 
         parts = [candidate_chunk(problem, rows) for rows in progress_bar(
             problem.chunks(), desc="transition costs", unit="chunk",
@@ -518,17 +519,7 @@ def _rerank_rows(flat, channels, weights, pixels, extras, z, lb_target, r0, star
                         break
                 if not keep:
                     continue
-                s = k - 1
-                while s > 0:
-                    pc = best_c[r, s - 1]
-                    pt = best_t[r, s - 1]
-                    if pc < c or (pc == c and 0 <= pt < j):
-                        break
-                    best_c[r, s] = pc
-                    best_t[r, s] = pt
-                    s -= 1
-                best_c[r, s] = c
-                best_t[r, s] = j
+                insert_ranked(best_c, best_t, r, k, c, j)
             evaluations[r] = counter[0]
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._weights import CostWeights
 
@@ -36,7 +37,7 @@ class TileFeatures:
     ``dim`` is the feature length; :meth:`block` returns ``(rows, norms)``.
     ``channel_weights`` (float64) and ``pixels`` (per image) are kept, with the
     uint8 images and the extras, so that distances of chosen pairs
-    (:func:`precompute.costs.pair_distances`) follow the same definition without
+    (:func:`vsprite.precompute.costs.pair_distances`) follow the same definition without
     converting rows. The mean row is computed on the first :meth:`block`.
     """
 

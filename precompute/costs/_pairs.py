@@ -2,7 +2,7 @@
 
 Symmetric video-texture playback needs only ``D[i-r, i+r]`` for a few ``r``, and
 every clip the original steps ``D[i, i+1]``: ``O(K P)`` work for ``K`` pairs
-instead of the ``O(N^2 P)`` of :func:`precompute.costs.distance_matrix`. The
+instead of the ``O(N^2 P)`` of :func:`vsprite.precompute.costs.distance_matrix`. The
 distance is the one the features define (:class:`TileFeatures`), for frames and
 sprites alike:
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._features import TileFeatures, frame_features
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._features import TileFeatures
 from ._window import binomial_weights, run_bounds
@@ -157,7 +158,7 @@ def transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int = 20
     cache = _BlockCache(features, budget, rows + 2 * halo)
     pairs = list(_block_pairs(n, rows))
 
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
     row_block = (None, None, None, None)
     for i0, i1, j0, j1 in tqdm(pairs, desc="transition costs", unit="block",
@@ -224,7 +225,7 @@ def distance_matrix(features: TileFeatures, block_rows: int | None = None,
     out = np.empty((n, n), dtype=np.float32)
     cache = _BlockCache(features, budget, rows)
 
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
     row_start, xi, ni = None, None, None
     for i0, i1, j0, j1 in tqdm(list(_block_pairs(n, rows)), desc="distances", unit="block",
@@ -255,6 +256,23 @@ def _gram_to_distance(gram, norm_r, norm_c, r0, c0):
             else:
                 d2 = norm_r[a] + norm_c[b] - 2.0 * gram[a, b]
                 gram[a, b] = np.sqrt(d2) if d2 > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def insert_ranked(best_c, best_t, row, k, c, j):
+    """Put target ``j`` at cost ``c`` into row ``row`` of the ``k`` best, which stay
+    sorted by cost, then by target (a tie goes to the lower index; -1 is empty)."""
+    p = k - 1
+    while p > 0:
+        pc = best_c[row, p - 1]
+        pt = best_t[row, p - 1]
+        if pc < c or (pc == c and 0 <= pt < j):
+            break
+        best_c[row, p] = pc
+        best_t[row, p] = pt
+        p -= 1
+    best_c[row, p] = c
+    best_t[row, p] = j
 
 
 @njit(cache=True, nogil=True)
@@ -288,17 +306,7 @@ def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c, row
                 break
         if not keep:
             continue
-        p = k - 1
-        while p > 0:
-            pc = best_c[i_row, p - 1]
-            pt = best_t[i_row, p - 1]
-            if pc < c or (pc == c and 0 <= pt < j):
-                break
-            best_c[i_row, p] = pc
-            best_t[i_row, p] = pt
-            p -= 1
-        best_c[i_row, p] = c
-        best_t[i_row, p] = j
+        insert_ranked(best_c, best_t, i_row, k, c, j)
 
 
 @njit(cache=True, nogil=True)

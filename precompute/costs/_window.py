@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 
 def binomial_weights(half_width: int) -> np.ndarray:

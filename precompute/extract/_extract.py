@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 from ._background import load_background_image, median_plate, parse_background, sparse_luma
 from ._runs import DepthModel, Geometry, Run, RunFinisher, fit_tile_scale
@@ -148,7 +148,7 @@ class ExtractStats:
 
 
 def _progress(iterable, total, desc, enabled):
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
     return tqdm(iterable, total=total, desc=desc, unit="frame", disable=None if enabled else True,
                 leave=False, dynamic_ncols=True)
@@ -168,7 +168,7 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
     Parameters
     ----------
     source : path-like or Footage
-        Video, GIF, image folder, or an opened :class:`~precompute.footage.Footage`.
+        Video, GIF, image folder, or an opened :class:`~vsprite.precompute.footage.Footage`.
     background : str
         ``"median"`` (per-pixel median of a subsample, corrected for global
         lighting flicker), ``"running"`` (approximate running median for slow
@@ -233,7 +233,7 @@ def extract_sprites(source, *, background="median", threshold: float | None = No
         Bad footage or options, or nothing usable found (the message suggests
         ``--threshold``).
     """
-    from precompute.footage import Footage, open_footage
+    from vsprite.precompute.footage import Footage, open_footage
 
     from scipy import ndimage
 

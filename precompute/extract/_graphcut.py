@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 MATTES = ("threshold", "graphcut")
 #: Weight of the smoothness term against the data term.

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ._kernels import shadow_at
 from ._morphology import square as _square

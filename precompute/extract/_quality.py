@@ -33,7 +33,7 @@ def direction_counts(velocity: np.ndarray) -> np.ndarray:
 
 
 def quality_warnings(sprites) -> list[str]:
-    """The warnings for a :class:`~precompute.extract.SpriteSet` (possibly none)."""
+    """The warnings for a :class:`~vsprite.precompute.extract.SpriteSet` (possibly none)."""
     meta = sprites.meta
     n = len(sprites)
     out = []

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.bundle import ArraySpec, Schema, read_container, write_container
-from engine.bundle._meta import Field, integer, number
-from engine.bundle._schema import (FPS, MAX_COORDINATE, MAX_FRAME_SIDE, MAX_PICTURE_SIDE,
+from vsprite.bundle import ArraySpec, Schema, read_container, write_container
+from vsprite.bundle.meta import Field, integer, number
+from vsprite.bundle.schema import (FPS, MAX_COORDINATE, MAX_FRAME_SIDE, MAX_PICTURE_SIDE,
                                    MAX_TILE, PLANE, TILE, TILE_SCALE, check_tile)
 
 #: What ``vsprite build`` and ``vsprite inspect`` read from a ``.sprites`` file's

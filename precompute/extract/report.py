@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 
 def summarise(sprites) -> dict:
@@ -158,7 +158,7 @@ def contact_sheet(sprites, count: int = 48, columns: int = 8, zoom: int | None =
 
 
 def write_sheet(sprites, path) -> None:
-    from engine.io import atomic_output
+    from vsprite.io import atomic_output
 
     image = contact_sheet(sprites)
     with atomic_output(path) as tmp:
@@ -175,7 +175,7 @@ def describe(path, args) -> int:
                            f"use --sheet for a sprites file")
     sheet = getattr(args, "sheet", None)
     if sheet:
-        from engine.io import check_output_path
+        from vsprite.io import check_output_path
 
         check_output_path(sheet)
     sprites = load_sprites(path)

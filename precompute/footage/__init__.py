@@ -1,6 +1,6 @@
 """Reading footage: videos (PyAV), animated GIFs and folders of numbered images.
 
->>> from precompute.footage import open_footage            # doctest: +SKIP
+>>> from vsprite.precompute.footage import open_footage            # doctest: +SKIP
 >>> clip = open_footage("tank.mp4", start=0, end=300)     # doctest: +SKIP
 >>> clip.fps, clip.size, clip.frame_count                 # doctest: +SKIP
 (30.0, (480, 360), 300)
@@ -11,7 +11,7 @@ Commands that read footage share :func:`add_footage_options` /
 :func:`footage_from_args`. Importing this package is cheap.
 """
 
-from engine._lazy import lazy_exports
+from vsprite.lazy import lazy_exports
 
 from ._options import add_footage_options, footage_from_args, resolve_range
 

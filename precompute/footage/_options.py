@@ -9,8 +9,8 @@ def add_footage_options(parser) -> None:
     The positional input is the caller's. Read the options back with
     :func:`footage_from_args`.
     """
-    from engine.cli._conventions import time_position
-    from engine.cli._types import frame_rate
+    from vsprite.cli.conventions import time_position
+    from vsprite.cli.option_types import frame_rate
 
     g = parser.add_argument_group("footage", "input: a video (any format FFmpeg reads), "
                                              "an animated GIF, or a folder of numbered images")
@@ -27,7 +27,7 @@ def add_footage_options(parser) -> None:
 def resolve_range(args, path) -> None:
     """Turn ``args.start``/``args.end`` (seconds, timecodes or ``#FRAME``) into frame
     numbers, at the footage's frame rate (``--fps``, or read from ``path``)."""
-    from engine.cli._conventions import TimePosition, frame_range
+    from vsprite.cli.conventions import TimePosition, frame_range
 
     start, end = getattr(args, "start", None), getattr(args, "end", None)
     if not any(isinstance(v, TimePosition) for v in (start, end)):

@@ -6,7 +6,7 @@ same machinery as sprites:
 Graph
     :class:`EdgeList` ``(offsets, target, cost)``; :func:`edges_from_arrays`;
     :func:`prune_candidates` (threshold against the original transition; the
-    local-minimum half of the pruning is in :func:`precompute.costs.transition_topk`);
+    local-minimum half of the pruning is in :func:`vsprite.precompute.costs.transition_topk`);
     :func:`largest_scc`; :func:`subgraph`.
 
 Dead ends, for graphs that keep every node (whole-frame video textures)
@@ -33,7 +33,9 @@ On a Dask cluster
     ``Client`` of your own): the same bundle, byte for byte.
 """
 
-from engine._lazy import lazy_exports
+from typing import TYPE_CHECKING
+
+from vsprite.lazy import lazy_exports
 
 from ._options import MIN_SPRITES, BuildOptions
 
@@ -54,6 +56,19 @@ _LAZY = {
     "blend_in_values": "._values", "compass_directions": "._values",
     "direction_cost": "._values", "value_iteration": "._values",
 }
+
+if TYPE_CHECKING:  # what static tools and IDEs follow; at run time each name
+    # loads on first use (tests/test_packaging.py keeps the two in step)
+    from ._build import (
+        BuiltBundle, SteeringTables, build_bundle, run_ids, steering_tables, tile_bounds,
+        velocity_coverage)
+    from ._distributed import cluster, dask_chunk_mapper
+    from ._edges import EdgeList, edges_from_arrays, largest_scc, prune_candidates, subgraph
+    from ._dead_ends import close_to_component, fill_dead_ends, reaching
+    from ._rollout import greedy_rollouts, heading_error, padded_successors
+    from ._values import (
+        ValueResult, bellman_backup, bellman_residual, blend_in_values, compass_directions,
+        direction_cost, value_iteration)
 
 __all__ = ["MIN_SPRITES", "BuildOptions", *_LAZY]
 

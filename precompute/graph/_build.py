@@ -1,11 +1,11 @@
 """``vsprite build``: from a sprite set to the arrays and metadata of a sprite bundle.
 
 Stages: windowed transition costs and the best candidates of every sprite
-(:mod:`precompute.costs`), pruning against the original transition, the largest
+(:mod:`vsprite.precompute.costs`), pruning against the original transition, the largest
 strongly connected component, then the value tables: free play, one table per
 compass direction and its blend-in levels.
 
-Units. Costs are in the units of :class:`precompute.costs.CostWeights` (about an
+Units. Costs are in the units of :class:`vsprite.precompute.costs.CostWeights` (about an
 RMS per-pixel difference), raised to the power ``p``. ``sigma`` and ``delta``
 are given as multiples of measured scales, so that the defaults suit any
 footage: ``sigma`` (temperature of ``exp(-F/sigma)``, and the pruning margin
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.errors import VspriteError
-from precompute.costs import fast_transition_topk, sprite_features, transition_topk
+from vsprite.errors import VspriteError
+from vsprite.precompute.costs import fast_transition_topk, sprite_features, transition_topk
 
 from ._edges import EdgeList, largest_scc, prune_candidates, subgraph
 from ._footage_camera import footage_camera_meta
@@ -34,15 +34,15 @@ from ._values import (bellman_residual, blend_in_values, compass_directions, dir
 
 @dataclass
 class BuiltBundle:
-    """What :func:`build_bundle` returns: ready for :func:`engine.bundle.save_bundle`."""
+    """What :func:`build_bundle` returns: ready for :func:`vsprite.bundle.save_bundle`."""
 
     meta: dict
     arrays: dict
     compress: tuple = COMPRESSED_ARRAYS
 
     def save(self, path):
-        """Validate and write the bundle atomically (``engine.bundle.save_bundle``)."""
-        from engine.bundle import save_bundle
+        """Validate and write the bundle atomically (``vsprite.bundle.save_bundle``)."""
+        from vsprite.bundle import save_bundle
 
         return save_bundle(path, self.meta, self.arrays, compress=self.compress)
 
@@ -164,7 +164,7 @@ def steering_tables(graph: EdgeList, velocity: np.ndarray,
 def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | None = None,
                  producer: str = "vsprite build", progress: bool | None = None,
                  map_chunks=None) -> BuiltBundle:
-    """Build a sprite bundle from a :class:`~precompute.extract.SpriteSet`.
+    """Build a sprite bundle from a :class:`~vsprite.precompute.extract.SpriteSet`.
 
     Parameters
     ----------
@@ -179,8 +179,8 @@ def build_bundle(sprites, options: BuildOptions = BuildOptions(), source: str | 
         Progress bars (None: on a terminal only).
     map_chunks : callable, optional
         Runs the candidate chunks elsewhere (``map_chunks(problem)``,
-        see :func:`precompute.costs.fast_transition_topk`), e.g. on a Dask cluster
-        (:func:`precompute.graph.dask_chunk_mapper`); the bundle is the same.
+        see :func:`vsprite.precompute.costs.fast_transition_topk`), e.g. on a Dask cluster
+        (:func:`vsprite.precompute.graph.dask_chunk_mapper`); the bundle is the same.
         Ignored with ``options.exact``.
 
     Raises

@@ -4,7 +4,7 @@ Two remedies for nodes that would trap a walk (the end of a clip after its last
 good jump; a stretch with no way out), for graphs that keep all their nodes
 (whole-frame video textures need every frame, for symmetric playback). Sprite
 bundles instead drop the nodes outside the largest strongly connected
-component (:func:`precompute.graph.subgraph`).
+component (:func:`vsprite.precompute.graph.subgraph`).
 
 - :func:`close_to_component`: make a node set (the largest strongly connected
   component) closed: no edge leaves it, and every other node reaches it,
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 from ._edges import EdgeList, edges_from_arrays
 
@@ -67,7 +67,7 @@ def close_to_component(edges: EdgeList, component: np.ndarray, target: np.ndarra
     (a local minimum, as every jump) into a node that reaches it, else, from
     ``dense_cost``, the cheapest such node outside ``+-local_window`` of the
     original successor ``i+1`` in ``i``'s run (the candidate selection's rule,
-    :func:`precompute.costs.transition_topk`). Walks that start in the component
+    :func:`vsprite.precompute.costs.transition_topk`). Walks that start in the component
     never leave it; walks that start elsewhere enter it.
 
     Parameters
@@ -77,7 +77,7 @@ def close_to_component(edges: EdgeList, component: np.ndarray, target: np.ndarra
         The set to close, e.g. :func:`largest_scc` of ``edges``.
     target, cost : ndarray, shape (N, k)
         Candidate successors, ``-1`` / ``inf`` padded
-        (:class:`precompute.costs.Candidates`), costs in the units of ``edges``.
+        (:class:`vsprite.precompute.costs.Candidates`), costs in the units of ``edges``.
     dense_cost : ndarray, shape (N, N), optional
         All transition costs, for nodes none of whose candidates helps; without
         it such a node is an error.
@@ -105,7 +105,7 @@ def close_to_component(edges: EdgeList, component: np.ndarray, target: np.ndarra
     if next_in_run is None:
         run_start, run_end = np.zeros(n, np.int64), np.full(n, n, np.int64)
     else:
-        from precompute.costs import run_bounds
+        from vsprite.precompute.costs import run_bounds
 
         run_start, run_end = run_bounds(next_in_run)
     src = edges.source().astype(np.int64)

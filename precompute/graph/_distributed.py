@@ -1,6 +1,6 @@
 """The cost stage of ``vsprite build`` on a Dask cluster (``dask.distributed``).
 
-The candidate chunks of :func:`precompute.costs.fast_transition_topk` (both
+The candidate chunks of :func:`vsprite.precompute.costs.fast_transition_topk` (both
 passes for a range of sprites, against all sprites) are independent and their
 result does not depend on how the rows are chunked, so the cluster computes the
 same candidates, and the build writes the same bundle, as in-process. The shared
@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from contextlib import contextmanager
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 #: Tasks per worker thread: enough to balance load, few enough that the fixed
 #: cost per task (~10 ms of scheduling) stays negligible.
@@ -36,8 +36,8 @@ def _client_class():
 
 
 def dask_chunk_mapper(client):
-    """A ``map_chunks`` for :func:`precompute.costs.fast_transition_topk` on ``client``."""
-    from precompute.costs import candidate_chunk
+    """A ``map_chunks`` for :func:`vsprite.precompute.costs.fast_transition_topk` on ``client``."""
+    from vsprite.precompute.costs import candidate_chunk
 
     def map_chunks(problem):
         threads = max(1, sum(client.nthreads().values()))

@@ -91,17 +91,17 @@ def prune_candidates(target: np.ndarray, cost: np.ndarray, next_in_run: np.ndarr
     A candidate ``j`` of node ``i`` is kept when its probability
     ``exp(-C[i->j] / sigma)`` is at least ``keep_ratio`` times that of ``i``'s
     original transition ``i -> i+1``, i.e. ``C[i->j] <= C_ref + sigma * ln(1/keep_ratio)``.
-    With the window costs of :mod:`precompute.costs` every original transition
+    With the window costs of :mod:`vsprite.precompute.costs` every original transition
     costs exactly 0, so ``C_ref = 0`` and the test is one threshold in units of
     sigma; a node at the end of a run (no original successor) is held to the same
     threshold, and keeps the jumps that pass it. The original successor is always
     an edge. (The local-minimum half of the pruning happens in the candidate
-    selection, :func:`precompute.costs.transition_topk`.)
+    selection, :func:`vsprite.precompute.costs.transition_topk`.)
 
     Parameters
     ----------
     target, cost : ndarray, shape (N, k)
-        Candidates, ``-1`` / ``inf`` padded (:class:`precompute.costs.Candidates`).
+        Candidates, ``-1`` / ``inf`` padded (:class:`vsprite.precompute.costs.Candidates`).
     next_in_run : ndarray of bool, shape (N,)
     sigma : float
         Temperature, in cost units.

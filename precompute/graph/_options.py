@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from engine.errors import VspriteError
-from precompute.costs._weights import CostWeights
+from vsprite.errors import VspriteError
+from vsprite.precompute.costs import CostWeights
 
 #: Fewest sprites `vsprite build` accepts: below this no useful graph exists.
 MIN_SPRITES = 16
@@ -52,9 +52,9 @@ class BuildOptions:
         as long (0.55 s instead of 0.3 s for 10,000 64 px sprites), so tiles are
         stored by default.
     exact : bool
-        Candidates from the all-pairs product (:func:`precompute.costs.transition_topk`)
+        Candidates from the all-pairs product (:func:`vsprite.precompute.costs.transition_topk`)
         instead of the default lower-bound pass with exact re-ranking
-        (:func:`precompute.costs.fast_transition_topk`, ~1/7 of the time at
+        (:func:`vsprite.precompute.costs.fast_transition_topk`, ~1/7 of the time at
         30,000 sprites, recall of the exact top-k >= 0.99).
     """
 

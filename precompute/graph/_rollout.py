@@ -1,7 +1,7 @@
 """Greedy rollouts over a bundle's tables, exactly as ``engine/bundle/FORMAT.md`` says.
 
 For diagnostics (``vsprite inspect --plots``, build statistics); the runtime engine
-has its own numba implementation (``engine.sim._step``, reading the tables in its
+has its own numba implementation (``vsprite.sim._step``, reading the tables in its
 own layout and with its own additions: novelty, in-between tables, the trim).
 ``tests/engine/sim/test_sim_rollout_agreement.py`` pins that the two take the
 same decisions under FORMAT.md's rule alone.

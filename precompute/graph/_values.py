@@ -28,9 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
-from engine.sim.policy import backup as _backup
-from engine.sim.policy import policy_iteration as _policy_iteration
+from vsprite.sim.policy import backup as _backup
+from vsprite.sim.policy import policy_iteration as _policy_iteration
 
 from ._edges import EdgeList
 

@@ -1,5 +1,5 @@
 """``vsprite inspect BUNDLE --quality``: how well a bundle steers, for a user to
-read before shipping a creature (the measurement is ``engine.sim.measure_quality``,
+read before shipping a creature (the measurement is ``vsprite.sim.measure_quality``,
 on the public World API)."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import json
 
 def describe(path, args) -> int:
     """Print the quality report of the bundle at ``path`` (text or ``--json``)."""
-    from engine.bundle import load_bundle
-    from engine.sim import format_quality, measure_quality
+    from vsprite.bundle import load_bundle
+    from vsprite.sim import format_quality, measure_quality
 
     report = measure_quality(load_bundle(path))
     if getattr(args, "json", False):

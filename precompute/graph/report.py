@@ -35,7 +35,7 @@ def direction_name(theta: float) -> str:
 
 def summary(bundle) -> dict:
     """The facts ``vsprite inspect`` prints, as a JSON-ready dict."""
-    from precompute.graph._build import velocity_coverage
+    from vsprite.precompute.graph._build import velocity_coverage
 
     meta = bundle.meta
     stats = meta.get("stats", {})
@@ -80,8 +80,8 @@ def summary(bundle) -> dict:
 
 def identity_summary(bundle) -> dict:
     """Individuals the bundle records and how many can stand alone as characters
-    (``World(identity="character")``, ``engine.sim._identity``)."""
-    from engine.sim._identity import identity_graph
+    (``World(identity="character")``, ``vsprite.sim._identity``)."""
+    from vsprite.sim import identity_graph
 
     if getattr(bundle, "individual", None) is None:
         return {"individuals": None, "stand_alone_individuals": None}
@@ -91,7 +91,7 @@ def identity_summary(bundle) -> dict:
 
 def describe(path, args) -> int:
     """Print a bundle summary (text or ``--json``); write ``--plots`` / ``--sheet``."""
-    from engine.bundle import load_bundle
+    from vsprite.bundle import load_bundle
 
     bundle = load_bundle(path)
     info = summary(bundle)
@@ -143,7 +143,7 @@ def describe(path, args) -> int:
 
 def write_plots(bundle, folder) -> list[str]:
     """Write ``costs.png``, ``coverage.png`` and ``rollouts.png`` into ``folder``."""
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
@@ -162,7 +162,7 @@ def write_plots(bundle, folder) -> list[str]:
 def _save_png(array, path) -> Path:
     from PIL import Image
 
-    from engine.io import atomic_output
+    from vsprite.io import atomic_output
 
     with atomic_output(path) as tmp:
         Image.fromarray(np.ascontiguousarray(array)).save(tmp, format="PNG")
@@ -207,7 +207,7 @@ def plot_costs(bundle, size: int = _SAMPLE) -> np.ndarray:
     """Heat maps: sampled sprite distances, and all kept edges binned (see module)."""
     from PIL import Image
 
-    from precompute.costs import CostWeights, distance_matrix, sprite_features
+    from vsprite.precompute.costs import CostWeights, distance_matrix, sprite_features
 
     n = bundle.n_sprites
     sample = np.unique(np.linspace(0, n - 1, min(n, size)).round().astype(np.int64))
@@ -268,7 +268,7 @@ def plot_coverage(bundle, size: int = 520) -> np.ndarray:
     """Polar plot of velocity coverage (see module)."""
     from PIL import Image, ImageDraw
 
-    from precompute.graph._build import velocity_coverage
+    from vsprite.precompute.graph._build import velocity_coverage
 
     info_dirs = np.asarray(bundle.directions, dtype=np.float64)
     v = bundle.velocity.astype(np.float64)
@@ -327,7 +327,7 @@ def plot_rollouts(bundle, size: int = 520, starts: int = 3,
     """Greedy rollouts per direction, drawn as tracks (see module)."""
     from PIL import Image, ImageDraw
 
-    from precompute.graph._rollout import greedy_rollouts
+    from vsprite.precompute.graph._rollout import greedy_rollouts
 
     n = bundle.n_sprites
     d_count = len(bundle.directions)

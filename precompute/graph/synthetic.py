@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from precompute.extract._sprites_file import SpriteSet
+from vsprite.precompute.extract import SpriteSet
 
 
 def swimming_sprites(n_sprites: int = 1500, tile: int = 32, seed: int = 0,
@@ -91,7 +91,7 @@ def swimming_sprites(n_sprites: int = 1500, tile: int = 32, seed: int = 0,
         "fps": float(fps), "tile": int(tile), "tile_scale": 1.0,
         "frame_size": [width, height], "frames_read": int(frame[-1]) + 1 if n else 0,
         "frames_with_sprites": n, "plane": "ground", "source": f"synthetic fish (seed {seed})",
-        "producer": "precompute.graph.synthetic.swimming_sprites",
+        "producer": "vsprite.precompute.graph.synthetic.swimming_sprites",
         "truth": {"generator": "swimming_sprites", "seed": int(seed), "speed": list(speed),
                   "max_turn_deg": float(max_turn_deg)},
     }

@@ -3,26 +3,26 @@
 Stages, all shared with the sprite pipeline where the method is the same:
 
 1. Frame distances ``D`` by blocked float32 matrix products
-   (:func:`precompute.costs.frame_features`, :func:`precompute.costs.distance_matrix`).
+   (:func:`vsprite.precompute.costs.frame_features`, :func:`vsprite.precompute.costs.distance_matrix`).
 2. The binomial dynamics window and the transition costs
-   ``C[i->j] = sum_k w_k D[i+1+k, j+k]`` (:func:`precompute.costs.transition_cost_matrix`),
+   ``C[i->j] = sum_k w_k D[i+1+k, j+k]`` (:func:`vsprite.precompute.costs.transition_cost_matrix`),
    raised to ``p``.
 3. Candidates: per frame the best ``top_k`` local minima (``+-local_window``)
-   (:func:`precompute.costs.topk_from_matrix`); ``sigma`` is a multiple of their
+   (:func:`vsprite.precompute.costs.topk_from_matrix`); ``sigma`` is a multiple of their
    mean non-zero cost.
 4. Pruning against the original successor by the relative threshold
-   (:func:`precompute.graph.prune_candidates`).
+   (:func:`vsprite.precompute.graph.prune_candidates`).
 5. Dead ends (the pruning may leave the clip's last frame without a transition):
    the largest strongly connected component
-   (:func:`precompute.graph.largest_scc`) is made closed: edges that leave it are
+   (:func:`vsprite.precompute.graph.largest_scc`) is made closed: edges that leave it are
    dropped, and frames that could no longer reach it get, cheapest first, one
-   more jump each until all do (:func:`precompute.graph.close_to_component`).
+   more jump each until all do (:func:`vsprite.precompute.graph.close_to_component`).
    All frames stay in the texture (symmetric playback needs the original order);
    playback starts inside the component and never leaves it.
    Without the restriction, a frame left with no transition keeps its cheapest
-   candidate (:func:`precompute.graph.fill_dead_ends`).
+   candidate (:func:`vsprite.precompute.graph.fill_dead_ends`).
 6. Future cost by value iteration, ``F = C^p + alpha min_k F[j->k]``
-   (:func:`precompute.graph.value_iteration`).
+   (:func:`vsprite.precompute.graph.value_iteration`).
 7. Per mode: the video loop (:mod:`._loops`) from the candidates' backward
    jumps; the symmetry analysis (:mod:`._symmetry`). Symmetric mode alone skips
    stages 1-6 (only mirrored pairs of frames are compared), which is what makes
@@ -35,11 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from engine.errors import VspriteError
-from precompute.costs import (Candidates, binomial_weights, distance_matrix, frame_features,
+from vsprite.errors import VspriteError
+from vsprite.precompute.costs import (Candidates, binomial_weights, distance_matrix, frame_features,
                               pair_distances, successor_distances, topk_from_matrix,
                               transition_cost_matrix)
-from precompute.graph import (EdgeList, close_to_component, edges_from_arrays, fill_dead_ends,
+from vsprite.precompute.graph import (EdgeList, close_to_component, edges_from_arrays, fill_dead_ends,
                               largest_scc, prune_candidates, value_iteration)
 
 from ._loops import VideoLoop, find_loop, primitive_loops

@@ -30,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 
 @dataclass
@@ -89,7 +90,7 @@ def primitive_loops(target: np.ndarray, cost: np.ndarray, max_length: int, limit
     Parameters
     ----------
     target, cost : ndarray, shape (N, k)
-        Candidate successors (``precompute.costs.Candidates``, ``-1``/``inf`` padded),
+        Candidate successors (``vsprite.precompute.costs.Candidates``, ``-1``/``inf`` padded),
         costs already raised to ``p``.
     """
     n, k = target.shape

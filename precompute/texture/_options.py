@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from engine.errors import VspriteError
+from vsprite.errors import VspriteError
 
 MODES = ("random", "loop", "symmetric", "hybrid")
 

@@ -8,7 +8,7 @@ frames around it,
     Sym_i = sum_{r=1..n} w_r D[i-r, i+r]
 
 with binomial weights ``w_r`` favouring near frames (the decreasing half of the
-binomial row of :func:`precompute.costs.binomial_weights`), and is mapped to
+binomial row of :func:`vsprite.precompute.costs.binomial_weights`), and is mapped to
 ``[0, 1]`` by ``1 - Sym_i / max Sym`` (1: perfectly symmetric).
 
 (ext) A turn in the middle of a pause of even length is symmetric about the
@@ -21,7 +21,7 @@ are frames whose value reaches a threshold and is the largest within a window
 (ties go to the earlier frame). A point's reversal probability starts at half
 its value (a perfect point reverses half the time); the first and last frame
 always reverse. The per-visit update lives in the player
-(:func:`engine.texture.symmetric_walk`).
+(:func:`vsprite.texture.symmetric_walk`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from precompute.costs import binomial_weights, pair_distances
+from vsprite.precompute.costs import binomial_weights, pair_distances
 
 
 @dataclass
@@ -64,7 +64,7 @@ def mirrored_distances(frames: np.ndarray, radius: int, distance: np.ndarray | N
     ``half=True``: ``M[r-1, i] = D[i+1-r, i+r]``, the pairs around the point
     ``i + 1/2`` between frames ``i`` and ``i+1``. ``r = 1 .. radius``; NaN where a
     frame is missing. Uses the full matrix ``distance`` when given, else computes
-    only these pairs (:func:`precompute.costs.pair_distances`).
+    only these pairs (:func:`vsprite.precompute.costs.pair_distances`).
     """
     n = frames.shape[0] if distance is None else distance.shape[0]
     out = np.full((radius, n), np.nan)

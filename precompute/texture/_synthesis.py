@@ -1,15 +1,15 @@
 """From an analysis to a playable texture, and from a texture to a video file.
 
-The texture is the same object the engine plays (:class:`engine.texture.VideoTexture`),
+The texture is the same object the engine plays (:class:`vsprite.texture.VideoTexture`),
 so ``vsprite texture -o out.mp4`` renders exactly what a game would show, through
-the engine's :class:`~engine.texture.TexturePlayer` and cross-fades.
+the engine's :class:`~vsprite.texture.TexturePlayer` and cross-fades.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from engine.texture import (PlaySequence, TexturePlayer, VideoTexture, compose_sequence,
+from vsprite.texture import (PlaySequence, TexturePlayer, VideoTexture, compose_sequence,
                             texture_from_arrays)
 
 from ._analysis import TextureAnalysis
@@ -90,16 +90,16 @@ def write_video(texture: VideoTexture, path, seq: PlaySequence, cyclic: bool = F
     """Write the pictures of ``seq`` (with the texture's cross-fades) to ``path``.
 
     ``path`` may be ``.mp4`` (or another video suffix), ``.gif`` or a folder for
-    PNGs (:func:`engine.io.open_video_writer`); written atomically.
+    PNGs (:func:`vsprite.io.open_video_writer`); written atomically.
 
     Returns
     -------
     int
         Frames written.
     """
-    from engine.io import progress as tqdm
+    from vsprite.io import progress as tqdm
 
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     pictures = compose_sequence(texture.frames, seq, texture.crossfade, texture.fade_cost,
                                 cyclic=cyclic)

@@ -101,8 +101,8 @@ def _text(info: dict, path) -> str:
 
 def describe(path, args) -> int:
     """Print a summary of the ``.vtx`` at ``path`` (``args.json``, ``args.plots``)."""
-    from engine.errors import VspriteError
-    from engine.texture import load_texture
+    from vsprite.errors import VspriteError
+    from vsprite.texture import load_texture
 
     texture = load_texture(path)
     if getattr(args, "sheet", None):
@@ -143,7 +143,7 @@ def distance_plot(texture, size: int = 512):
     """The distance matrix with the jumps marked, as a PIL image (module notes)."""
     from PIL import Image, ImageDraw
 
-    from precompute.costs import distance_matrix, frame_features
+    from vsprite.precompute.costs import distance_matrix, frame_features
 
     n = texture.n_frames
     d = distance_matrix(frame_features(texture.frames), progress=False)
@@ -223,8 +223,8 @@ def jumps_plot(texture, width: int = 900, height: int = 360):
 
 def write_plots(texture, folder) -> list[Path]:
     """Write the PNG plots into ``folder`` (created if needed); return their paths."""
-    from engine.errors import VspriteError
-    from engine.io import atomic_output
+    from vsprite.errors import VspriteError
+    from vsprite.io import atomic_output
 
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():

@@ -2,14 +2,14 @@
 
 import numpy as np
 
-import engine
-from engine.bundle import default_bundle_path
+import vsprite
+from vsprite.bundle import default_bundle_path
 
 
 def test_default_bundle_is_small_valid_and_covers_all_directions():
     path = default_bundle_path()
     assert path.name == "fish.vsb" and path.stat().st_size < 8 * 2**20  # "a few MB"
-    bundle = engine.load_bundle()
+    bundle = vsprite.load_bundle()
     assert bundle.n_sprites > 1000 and bundle.background is not None
     assert len(bundle.directions) == 8
     stats = bundle.meta["stats"]

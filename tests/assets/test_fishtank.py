@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from assets.synth import FishtankScene, load_truth, simulate_paths
-from assets.synth._fishtank import COMPASS, Camera
+from vsprite.assets.synth import FishtankScene, load_truth, simulate_paths
+from vsprite.assets.synth._fishtank import COMPASS, Camera
 
 
 @pytest.fixture(scope="module")
@@ -85,10 +85,10 @@ def test_visible_masks_respect_occlusion():
 
 
 def test_synth_command_writes_video_and_truth(tmp_path):
-    from precompute.footage import open_footage
+    from vsprite.precompute.footage import open_footage
 
     out = tmp_path / "tank.mp4"
-    cmd = [sys.executable, "-m", "precompute", "synth", "fishtank", "-o", str(out),
+    cmd = [sys.executable, "-m", "vsprite.precompute", "synth", "fishtank", "-o", str(out),
            "--frames", "24", "--seed", "3", "--fish", "2", "--size", "160x120"]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     truth = load_truth(tmp_path / "tank.truth.npz")
@@ -119,12 +119,12 @@ def test_synth_command_writes_video_and_truth(tmp_path):
 
 
 def test_synth_bad_options(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "precompute", "synth", "fishtank", "-o",
+    r = subprocess.run([sys.executable, "-m", "vsprite.precompute", "synth", "fishtank", "-o",
                         str(tmp_path / "no" / "tank.mp4"), "--frames", "5"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "Traceback" not in r.stderr
     assert "does not exist" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "precompute", "synth", "fishtank", "-o",
+    r = subprocess.run([sys.executable, "-m", "vsprite.precompute", "synth", "fishtank", "-o",
                         str(tmp_path / "t.mp4"), "--size", "big"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "WIDTHxHEIGHT" in r.stderr

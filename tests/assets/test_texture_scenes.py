@@ -5,13 +5,13 @@ import argparse
 import numpy as np
 import pytest
 
-from assets.synth import SCENES
-from assets.synth._backforth import backforth_clip
-from assets.synth._clip import load_clip_truth
-from assets.synth._pendulum import pendulum_clip
-from assets.synth._periodic import periodic_clip
-from precompute.footage import open_footage
-from precompute.texture import pair_distances
+from vsprite.assets.synth import SCENES
+from vsprite.assets.synth._backforth import backforth_clip
+from vsprite.assets.synth._clip import load_clip_truth
+from vsprite.assets.synth._pendulum import pendulum_clip
+from vsprite.assets.synth._periodic import periodic_clip
+from vsprite.precompute.footage import open_footage
+from vsprite.precompute.texture import pair_distances
 
 
 def test_pendulum_swings_slows_and_rests_while_the_light_dims():

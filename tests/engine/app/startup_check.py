@@ -7,19 +7,26 @@ import time
 
 import numpy as np
 
-import engine
-from engine.app._startup import build_while_drawing
+import vsprite
+from vsprite.app._startup import build_while_drawing
 
 mode = sys.argv[1]
-bundle = engine.load_bundle()
+bundle = vsprite.load_bundle()
 pictures, threads = [], []
 
 
 def build():
     threads.append(threading.current_thread().name)
-    time.sleep(30.0 if mode == "close" else 3.5)  # a first run: the kernels compile here
+    # A first run: the kernels compile here. The "ok" build lasts until the window
+    # has drawn twice (at most 60 s), so that a loaded machine cannot race the check.
+    if mode == "ok":
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and len(pictures) < 2:
+            time.sleep(0.05)
+    else:
+        time.sleep(30.0 if mode == "close" else 3.5)
     if mode == "error":
-        raise engine.VspriteError("bad.png: cannot read the foreground mask")
+        raise vsprite.VspriteError("bad.png: cannot read the foreground mask")
     return "player"
 
 
@@ -29,11 +36,11 @@ def picture(window):
         window.request_close()
 
 
-with engine.Window(size=(320, 180)) as window:
+with vsprite.Window(size=(320, 180)) as window:
     started = time.monotonic()
     try:
         made = build_while_drawing(window, bundle, build, on_picture=picture)
-    except engine.VspriteError as exc:
+    except vsprite.VspriteError as exc:
         made = f"error: {exc}"
     seconds = time.monotonic() - started
 plate = bundle.background.reshape(-1, 3).mean(axis=0)

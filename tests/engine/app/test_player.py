@@ -3,18 +3,18 @@
 import numpy as np
 import pytest
 
-import engine
-from engine.app import Player, camera_for, school_scale, school_settings
+import vsprite
+from vsprite.app import Player, camera_for, school_scale, school_settings
 
 
 @pytest.fixture(scope="module")
 def fish():
-    return engine.load_bundle()
+    return vsprite.load_bundle()
 
 
 def test_the_plate_camera_lines_world_units_up_with_plate_pixels(fish):
     h, w = fish.background.shape[:2]
-    world = engine.World(fish)
+    world = vsprite.World(fish)
     camera = camera_for(world, size=(w * 2, h * 2))
     # A point on the front face lands where that plate pixel is drawn (cover fit, x2).
     for x, y in [(0, 0), (-w / 2, h / 2), (w / 4, -h / 3)]:
@@ -39,7 +39,7 @@ def test_c_cycles_every_controller(fish):
     player = Player(fish, control="mouse")
     seen = [player.cycle_control() for _ in range(3)]
     assert seen == ["keyboard", "flock", "mouse"]
-    assert (player.world.controller == int(engine.Controller.MOUSE)).all()
+    assert (player.world.controller == int(vsprite.Controller.MOUSE)).all()
 
 
 def test_scripted_mouse_pointer_stays_in_the_tank_and_the_fish_follows_it(fish):
@@ -63,7 +63,7 @@ def test_scripted_mouse_pointer_stays_in_the_tank_and_the_fish_follows_it(fish):
 
 
 def test_a_big_school_is_scaled_down_and_swims_as_one(fish):
-    world = engine.World(fish, seed=0)
+    world = vsprite.World(fish, seed=0)
     small = school_scale(world, 200)
     assert school_scale(world, 1) == 1.0 and small < 0.5
     world.add(200, controller="flock", scale=small)
@@ -74,7 +74,7 @@ def test_a_big_school_is_scaled_down_and_swims_as_one(fish):
 
 
 def test_headless_frames_show_the_fish_over_the_plate(fish):
-    ctx = engine.create_headless_context()
+    ctx = vsprite.create_headless_context()
     try:
         player = Player(fish, control="keyboard", size=(240, 180))
         frames = list(player.frames(ctx, 3))

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from engine.app import camera_for
-from engine.bundle import load_bundle
-from engine.render import Renderer
-from engine.sim import World
+from vsprite.app import camera_for
+from vsprite.bundle import load_bundle
+from vsprite.render import Renderer
+from vsprite.sim import World
 
 W, H = 240, 160
 FLOOR_ROW = 130          # the walker's lowest row
@@ -42,8 +42,8 @@ def _walker_clip(folder, frames=150, seed=0):
 
 @pytest.fixture(scope="module")
 def walker_bundle(tmp_path_factory):
-    from precompute.extract import extract_sprites
-    from precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.extract import extract_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
 
     clip = _walker_clip(tmp_path_factory.mktemp("walker") / "frames")
     sprites = extract_sprites(clip, plane="auto", progress=False)

@@ -9,16 +9,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.app import camera_for
-from engine.bundle import load_bundle
-from engine.render import Renderer
-from engine.sim import World
+from vsprite.app import camera_for
+from vsprite.bundle import load_bundle
+from vsprite.render import Renderer
+from vsprite.sim import World
 
 
 @pytest.fixture(scope="module")
 def walkers(opencv_sample, tmp_path_factory):
-    from precompute.extract import extract_sprites
-    from precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.extract import extract_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
 
     # --plane auto (the default) must see the floor.
     sprites = extract_sprites(opencv_sample("vtest.avi"), objects=8, end=300, progress=False)

@@ -59,7 +59,7 @@ def test_window_renders_frames_reads_input_and_closes_cleanly(xvfb_display):
 
 
 def test_no_display_is_one_clear_error():
-    code = ("from engine.app import Window, NoDisplayError, display_available\n"
+    code = ("from vsprite.app import Window, NoDisplayError, display_available\n"
             "assert not display_available()\n"
             "try:\n    Window()\nexcept NoDisplayError as e:\n    print('ERR', e)\n")
     proc = subprocess.run([sys.executable, "-c", code], env=_env(None), capture_output=True,

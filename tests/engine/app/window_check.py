@@ -15,8 +15,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "render"))
 from render_testkit import RED, box_tile, bundle_from_tiles  # noqa: E402
 
-from engine.app import Window  # noqa: E402
-from engine.render import Camera, Renderer  # noqa: E402
+from vsprite.app import Window  # noqa: E402
+from vsprite.render import Camera, Renderer  # noqa: E402
 
 
 class XTest:

@@ -10,7 +10,7 @@ mode it offers and drawn on a quad; and ``vsprite inspect``'s code runs on each.
 The worker reports one outcome per mutant; a worker that dies (a segfault) or
 stops answering (a hang) is reported as such and replaced.
 
-Outcomes: ``loaded`` and ``refused`` (a one-line :class:`engine.VspriteError`
+Outcomes: ``loaded`` and ``refused`` (a one-line :class:`vsprite.VspriteError`
 naming the file) are the good ones. ``unexpected`` (any other exception),
 ``inspect_traceback``, ``nan``, ``bad_message``, ``crash`` and ``hang`` are bugs.
 """
@@ -49,10 +49,10 @@ def make_seed_files(folder) -> dict[str, Path]:
     background deflated; the ``.sprites`` file is its input; the ``.vtx`` holds
     every optional array (symmetry, loop) and a cross-fade.
     """
-    from engine.texture import save_texture
-    from precompute.extract._sprites_file import SpriteSet, save_sprites
-    from precompute.graph import BuildOptions, build_bundle
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.texture import save_texture
+    from vsprite.precompute.extract import SpriteSet, save_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 
 Each file is loaded with the project's loader and then used as a program would
 (see ``fuzz_kit``). The answer's ``outcome`` is ``loaded``, ``refused`` (a
-one-line :class:`engine.VspriteError` naming the file), or a bug: ``unexpected``
+one-line :class:`vsprite.VspriteError` naming the file), or a bug: ``unexpected``
 (another exception, with its traceback's last lines in ``detail``),
 ``inspect_traceback`` (the same from ``vsprite inspect``'s code), ``nan`` (a
 non-finite position, frame or pixel) or ``bad_message`` (a refusal of several
@@ -44,9 +44,9 @@ def _finite(name, values):
 
 def exercise_bundle(bundle, ctx):
     """Step a World of 50 sprites with every controller, then render a few frames."""
-    from engine import World
-    from engine.app import camera_for
-    from engine.render import Renderer
+    from vsprite import World
+    from vsprite.app import camera_for
+    from vsprite.render import Renderer
 
     world = World(bundle, seed=1, temperature=0.5)
     world.add(SPRITES // 2, controller="flock")
@@ -73,8 +73,8 @@ def exercise_bundle(bundle, ctx):
 
 def exercise_texture(texture, ctx):
     """Play every mode the texture offers, compose cross-faded frames, draw on a quad."""
-    from engine.render import Camera
-    from engine.texture import TexturePlayer, TextureQuad, compose_sequence
+    from vsprite.render import Camera
+    from vsprite.texture import TexturePlayer, TextureQuad, compose_sequence
 
     for mode in texture.modes:
         player = TexturePlayer(texture, mode=mode, seed=1)
@@ -104,8 +104,8 @@ def exercise_texture(texture, ctx):
 
 def exercise_sprites(sprites, ctx, folder):
     """``vsprite build`` on the file, then load the bundle it wrote and use it."""
-    from engine.bundle import load_bundle
-    from precompute.graph import BuildOptions, build_bundle
+    from vsprite.bundle import load_bundle
+    from vsprite.precompute.graph import BuildOptions, build_bundle
 
     out = Path(folder) / "built.vsb"
     build_bundle(sprites, BuildOptions(), progress=False).save(out)
@@ -114,14 +114,14 @@ def exercise_sprites(sprites, ctx, folder):
 
 def load(kind, path):
     if kind == "vsb":
-        from engine.bundle import load_bundle
+        from vsprite.bundle import load_bundle
 
         return load_bundle(path)
     if kind == "vtx":
-        from engine.texture import load_texture
+        from vsprite.texture import load_texture
 
         return load_texture(path)
-    from precompute.extract._sprites_file import load_sprites
+    from vsprite.precompute.extract import load_sprites
 
     return load_sprites(path)
 
@@ -129,7 +129,7 @@ def load(kind, path):
 def inspect(path, plots=None):
     """``vsprite inspect FILE`` (text and ``--json``) through the command's own code;
     with ``plots`` (a folder), the text run also draws ``--plots`` of bundles and textures."""
-    from precompute.cli.inspect import run
+    from vsprite.precompute.cli.inspect import run
 
     for as_json in (False, True):
         draw = plots if not as_json and not str(path).endswith(".sprites") else None
@@ -150,7 +150,7 @@ def _tail(exc) -> str:
 
 
 def check(kind, path, ctx, folder, do_inspect=True, plots=False) -> dict:
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     result = {}
     try:
@@ -196,7 +196,7 @@ def main(argv=None) -> int:
     import warnings
 
     warnings.simplefilter("ignore")  # runtime warnings are not outcomes; NaN is checked
-    from engine.render import create_headless_context
+    from vsprite.render import create_headless_context
 
     ctx = create_headless_context()
     with tempfile.TemporaryDirectory(prefix="vsprite-fuzz-") as folder:

@@ -25,10 +25,10 @@ import numpy as np
 import pytest
 
 import fuzz_kit as fk
-from engine.bundle import load_bundle
-from engine.errors import BundleError
-from engine.texture import load_texture
-from precompute.extract._sprites_file import load_sprites
+from vsprite.bundle import load_bundle
+from vsprite.errors import BundleError
+from vsprite.texture import load_texture
+from vsprite.precompute.extract import load_sprites
 
 PER_KIND = 250
 SEED = 17
@@ -209,7 +209,7 @@ def test_a_damaged_deflate_stream_is_one_line(seeds, tmp_path):
 
 def test_a_huge_run_id_does_not_make_inspect_allocate_by_it(seeds, tmp_path):
     """A valid .sprites whose last run id is 2**31-1 (inspect once reserved 16 GiB)."""
-    from precompute.extract.report import summarise
+    from vsprite.precompute.extract.report import summarise
 
     members = _members(seeds["sprites"])
     run = next(m for m in members if m.name == "run.npy")
@@ -241,7 +241,7 @@ def test_the_command_line_says_one_line_for_a_hostile_file(seeds, tmp_path, comm
     fk._put(raw, central + 10, "<H", 99)
     path = tmp_path / "method.sprites"
     path.write_bytes(bytes(raw))
-    args = [sys.executable, "-m", "precompute", command, str(path)]
+    args = [sys.executable, "-m", "vsprite.precompute", command, str(path)]
     if command == "build":
         args += ["-o", str(tmp_path / "out.vsb")]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from engine.cli._conventions import command_parsers, time_position
-from precompute.cli import main, make_parser
+from vsprite.cli.conventions import command_parsers, time_position
+from vsprite.precompute.cli import main, make_parser
 
 REPO = Path(__file__).resolve().parents[3]
 PARSER = make_parser()
@@ -190,9 +190,9 @@ def test_every_subcommand_has_a_real_run():
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
-    from assets.synth import write_fishtank
-    from precompute.extract import save_sprites
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.assets.synth import write_fishtank
+    from vsprite.precompute.extract import save_sprites
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     folder = tmp_path_factory.mktemp("conventions")
     write_fishtank(folder / "tank.mp4", frames=240, seed=4, size=(200, 150))

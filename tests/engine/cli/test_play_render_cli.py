@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[3]
-VSPRITE = [sys.executable, "-m", "precompute"]
+VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 
 
 def vsprite(*args, cwd, **kwargs):

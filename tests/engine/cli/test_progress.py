@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from engine.io import _progress
-from engine.io import progress
+from vsprite.io import _progress
+from vsprite.io import progress
 
 
 class _Clock:
@@ -100,7 +100,7 @@ def test_quiet_hides_bars_lines_and_notes(capsys, monkeypatch):
 
 def test_a_piped_command_prints_progress_lines_and_its_result_on_stdout(tmp_path):
     env = dict(os.environ, VSPRITE_PROGRESS_INTERVAL="0")
-    cmd = [sys.executable, "-m", "precompute", "synth", "fishtank", "--frames", "20",
+    cmd = [sys.executable, "-m", "vsprite.precompute", "synth", "fishtank", "--frames", "20",
            "--size", "64x64"]
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
                           timeout=300)

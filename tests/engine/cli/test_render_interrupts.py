@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-VSPRITE = [sys.executable, "-m", "precompute"]
+VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 #: Enough files that deleting the old folder takes a noticeable time: the moment
 #: between "the old output starts to go" and "the new one is in place".
 OLD_FILES = 5_000

@@ -2,8 +2,8 @@
 
 import pytest
 
-from engine.cli._run import EXIT_INTERRUPTED, EXIT_USER_ERROR, run_command
-from engine.errors import VspriteError
+from vsprite.cli._run import EXIT_INTERRUPTED, EXIT_USER_ERROR, run_command
+from vsprite.errors import VspriteError
 
 
 def _raise(exc):

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import engine
-from engine.app import Player
-from engine.bundle import save_bundle
-from engine.errors import VspriteError
+import vsprite
+from vsprite.app import Player
+from vsprite.bundle import save_bundle
+from vsprite.errors import VspriteError
 
-VSPRITE = [sys.executable, "-m", "precompute"]
+VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 
 
 def vsprite(*args, cwd):
@@ -23,7 +23,7 @@ def vsprite(*args, cwd):
 @pytest.fixture(scope="module")
 def blue_fish(tmp_path_factory):
     """The shipped fish with pure blue tiles: a second species no other pixel matches."""
-    fish = engine.load_bundle()
+    fish = vsprite.load_bundle()
     arrays = fish.arrays()
     tiles = arrays["tiles"].copy()
     tiles[..., 0] = 0
@@ -39,15 +39,15 @@ def _blue_pixels(frame: np.ndarray) -> int:
 
 
 def test_player_puts_each_count_in_its_own_species(blue_fish):
-    player = Player([engine.load_bundle(), engine.load_bundle(blue_fish)], control="flock",
+    player = Player([vsprite.load_bundle(), vsprite.load_bundle(blue_fish)], control="flock",
                     count=[5, 2])
     assert np.bincount(player.world.bundle_index, minlength=2).tolist() == [5, 2]
     # A bundle without a count gets the control's default.
-    player = Player([engine.load_bundle(), engine.load_bundle(blue_fish)], control="mouse",
+    player = Player([vsprite.load_bundle(), vsprite.load_bundle(blue_fish)], control="mouse",
                     count=[3])
     assert np.bincount(player.world.bundle_index, minlength=2).tolist() == [3, 1]
     with pytest.raises(VspriteError, match="3 counts for 2 bundles"):
-        Player([engine.load_bundle(), engine.load_bundle(blue_fish)], count=[1, 2, 3])
+        Player([vsprite.load_bundle(), vsprite.load_bundle(blue_fish)], count=[1, 2, 3])
 
 
 def test_render_draws_both_species(blue_fish, tmp_path):

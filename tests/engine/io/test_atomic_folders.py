@@ -11,9 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-from engine.errors import VspriteError
-from engine.io import atomic_output, open_video_writer
-from engine.io._atomic import MARKER, remove_stale_temporaries
+from vsprite.errors import VspriteError
+from vsprite.io import atomic_output, open_video_writer
+from vsprite.io._atomic import MARKER, remove_stale_temporaries
 
 
 def _write_frames(path, n, value=0):

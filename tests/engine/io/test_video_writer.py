@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from engine.errors import VspriteError
-from engine.io import open_video_writer
+from vsprite.errors import VspriteError
+from vsprite.io import open_video_writer
 
 
 def _frames(n, shape=(96, 128)):

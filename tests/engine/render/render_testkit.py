@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.bundle import BUNDLE_SCHEMA, Bundle, validate
+from vsprite.bundle import BUNDLE_SCHEMA, Bundle, validate
 
 
 def bundle_from_tiles(tiles: np.ndarray, tile_scale: float = 1.0, background=None,

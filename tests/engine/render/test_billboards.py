@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from render_testkit import BLUE, GREEN, RED, box_tile, bundle_from_tiles
 
-from engine.render import Camera, Renderer
+from vsprite.render import Camera, Renderer
 
 W, H = 320, 240
 
@@ -278,7 +278,7 @@ def test_depth_order_holds_across_texture_pages(gl, max_layers, near_first):
 def test_depth_order_holds_with_more_pages_than_one_draw_binds(gl):
     # More pages than samplers of one draw: the renderer draws depth-ordered runs
     # of page groups, so the order across groups must hold too.
-    from engine.render._renderer import MAX_PAGES_PER_DRAW
+    from vsprite.render._renderer import MAX_PAGES_PER_DRAW
     n = MAX_PAGES_PER_DRAW * 2 + 3
     tiles = np.zeros((n, 16, 16, 4), np.uint8)
     tiles[:] = GREEN

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from render_testkit import bundle_from_tiles
 
-from engine.app import camera_for
-from engine.render import Renderer, footage_camera
-from engine.sim import World
+from vsprite.app import camera_for
+from vsprite.render import Renderer, footage_camera
+from vsprite.sim import World
 
 FRAME = (320, 240)
 CAMERA = {"focal_px": 277.0, "horizon_row": 40.0, "centre": [159.5, 119.5], "height": 60.0}
@@ -122,7 +122,7 @@ def test_the_floor_tank_is_what_the_footage_camera_sees(gl):
 
 
 def test_walkers_pass_behind_a_foreground_post_and_in_front_of_it(gl):
-    from engine.render import occluders_from_mask
+    from vsprite.render import occluders_from_mask
 
     bundle = _bundle()
     plate = bundle.background.copy()

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from engine.render import Camera, frame_box
+from vsprite.render import Camera, frame_box
 
 
 def test_default_camera_looks_down_minus_z_and_projects_target_to_centre():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from render_testkit import GREEN, RED, box_tile, bundle_from_tiles
 
-from engine.errors import VspriteError
-from engine.render import Camera, ImageLayer, Renderer, Shadows, premultiply
+from vsprite.errors import VspriteError
+from vsprite.render import Camera, ImageLayer, Renderer, Shadows, premultiply
 
 W, H = 320, 240
 NONE = (np.zeros((0, 3), np.float32), np.zeros(0, np.int32))

@@ -1,6 +1,6 @@
 """Opaque scene objects between the background and the sprites, read back from the framebuffer.
 
-The scene object here is the engine's own :class:`engine.texture.TextureQuad`
+The scene object here is the engine's own :class:`vsprite.texture.TextureQuad`
 (a flat-coloured video texture); the halo test of sprites over a quad is in
 ``tests/engine/texture/test_texture_quad.py``.
 """
@@ -8,8 +8,8 @@ The scene object here is the engine's own :class:`engine.texture.TextureQuad`
 import numpy as np
 from render_testkit import BLUE, RED, box_tile, bundle_from_tiles
 
-from engine.render import Camera, Renderer, Shadows
-from engine.texture import TextureQuad, texture_from_arrays
+from vsprite.render import Camera, Renderer, Shadows
+from vsprite.texture import TextureQuad, texture_from_arrays
 
 W, H = 320, 240
 

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from engine.bundle import load_bundle, save_bundle
+from vsprite.bundle import load_bundle, save_bundle
 
 
 def _wrap(angle):
@@ -47,7 +47,7 @@ def bundle_arrays(n_runs=24, run_length=40, jumps=6, speed=(1.0, 2.0), turn=0.02
     Run ``r`` heads at ``2*pi*r/n_runs`` in its middle and turns by ``turn`` radians
     per frame; the last ``idle_runs`` runs are slow (``0.6 * speed[0]``). The
     ``directions`` (radians, increasing) default to the 8 compass ones. Returns
-    ``(meta, arrays)`` ready for :func:`engine.bundle.save_bundle`.
+    ``(meta, arrays)`` ready for :func:`vsprite.bundle.save_bundle`.
     """
     rng = np.random.default_rng(seed)
     n = n_runs * run_length

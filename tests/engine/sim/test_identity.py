@@ -10,12 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.bundle import Bundle, load_bundle, save_bundle
-from engine.errors import BundleError, VspriteError
-from engine.sim import DEFAULT_IDENTITY, World, measure_quality
-from engine.sim._identity import (identity_graph, identity_switches, individuals_of,
+from vsprite.bundle import Bundle, load_bundle, save_bundle
+from vsprite.errors import BundleError, VspriteError
+from vsprite.sim import DEFAULT_IDENTITY, World, measure_quality
+from vsprite.sim._identity import (identity_graph, identity_switches, individuals_of,
                                   steering_bundle)
-from engine.sim.policy import backup
+from vsprite.sim.policy import backup
 
 #: Tints of the three fish: the first two look alike, the third is bluish.
 TINTS = [(1.0, 0.75, 0.75), (0.99, 0.75, 0.76), (0.75, 0.8, 1.0)]
@@ -24,8 +24,8 @@ PER_FISH = 900
 
 def crowd_sprites():
     """Three synthetic fish filmed at once: runs of each, track id = fish."""
-    from precompute.extract._sprites_file import SpriteSet
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.extract import SpriteSet
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     parts = [swimming_sprites(PER_FISH, tile=32, seed=11 + k) for k in range(len(TINTS))]
     arrays, runs = {}, 0
@@ -45,7 +45,7 @@ def crowd_sprites():
 
 @pytest.fixture(scope="module")
 def crowd(tmp_path_factory):
-    from precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.graph import BuildOptions, build_bundle
 
     built = build_bundle(crowd_sprites(), BuildOptions(), source="crowd", progress=False)
     return load_bundle(built.save(tmp_path_factory.mktemp("identity") / "crowd.vsb"))
@@ -53,8 +53,8 @@ def crowd(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def walkers(opencv_sample, tmp_path_factory):
-    from precompute.extract import extract_sprites
-    from precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.extract import extract_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
 
     sprites = extract_sprites(opencv_sample("vtest.avi"), objects=8, end=300, progress=False)
     built = build_bundle(sprites, BuildOptions(), source="vtest.sprites", progress=False)
@@ -143,7 +143,7 @@ def test_default_mode_on_the_crowd_never_replays_a_cycle(crowd):
 def test_inspect_reports_the_individuals_that_stand_alone(crowd, capsys):
     import json
 
-    from precompute.cli import main
+    from vsprite.precompute.cli import main
 
     assert main(["inspect", str(crowd.path), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
@@ -172,8 +172,8 @@ def test_derived_tables_solve_the_bellman_equations_of_their_graph(crowd, mode):
                v0, out)
         assert np.abs(out - v0).max() <= 1e-5 * max(float(np.abs(v0).max()), 1.0)
     # The derived bundle is a valid bundle (the loader's checks).
-    from engine.bundle._container import validate
-    from engine.bundle._schema import BUNDLE_SCHEMA
+    from vsprite.bundle._container import validate
+    from vsprite.bundle.schema import BUNDLE_SCHEMA
 
     validate("<derived>", steered.meta, steered.arrays(), BUNDLE_SCHEMA)
 
@@ -225,8 +225,8 @@ def test_bundle_with_impossible_individual_ids_is_refused(bundle, tmp_path, bad)
 
 
 def test_build_individuals_from_tracks():
-    from precompute.extract._sprites_file import SpriteSet
-    from precompute.graph._build import individual_ids
+    from vsprite.precompute.extract import SpriteSet
+    from vsprite.precompute.graph._build import individual_ids
 
     def sprites(track, frame, mirrored):
         n = len(track)
@@ -245,7 +245,7 @@ def test_build_individuals_from_tracks():
 
 
 def test_cli_offers_the_identity_modes():
-    from engine.cli._options import add_scene_options
+    from vsprite.cli._options import add_scene_options
     import argparse
 
     parser = argparse.ArgumentParser()
@@ -259,7 +259,7 @@ def test_cli_offers_the_identity_modes():
 # ------------------------------------------------------------------ pedestrians
 
 def test_pedestrians_keep_their_clothes(walkers):
-    from precompute.graph.report import identity_summary
+    from vsprite.precompute.graph.report import identity_summary
 
     info = identity_summary(walkers)
     graph = identity_graph(walkers, "character")

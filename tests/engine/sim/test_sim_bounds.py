@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.sim import World
+from vsprite.sim import World
 
 
 def _outward(value: float) -> float:

@@ -1,6 +1,6 @@
-"""The simulation on a bundle made by the real builder (``precompute.graph``).
+"""The simulation on a bundle made by the real builder (``vsprite.precompute.graph``).
 
-The synthetic swimming fish of ``precompute.graph.synthetic`` comes with exact
+The synthetic swimming fish of ``vsprite.precompute.graph.synthetic`` comes with exact
 velocities; ``build_bundle`` makes its graph and tables as ``vsprite build`` does.
 """
 
@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.bundle import load_bundle
-from engine.sim import World
+from vsprite.bundle import load_bundle
+from vsprite.sim import World
 
-graph = pytest.importorskip("precompute.graph")
-synthetic = pytest.importorskip("precompute.graph.synthetic")
+graph = pytest.importorskip("vsprite.precompute.graph")
+synthetic = pytest.importorskip("vsprite.precompute.graph.synthetic")
 
 
 @pytest.fixture(scope="module")

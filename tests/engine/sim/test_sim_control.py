@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.sim import World
+from vsprite.sim import World
 
 WIDE = ((-1e5, -1e5, -10.0), (1e5, 1e5, 10.0))
 

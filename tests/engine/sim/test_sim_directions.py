@@ -1,5 +1,5 @@
 """Goals between the bundle's compass directions steer as well as goals on them:
-the world solves direction tables in the gaps (engine.sim._directions)."""
+the world solves direction tables in the gaps (vsprite.sim._directions)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from sim_bundles import value_iteration
 
-from engine.bundle import default_bundle_path, load_bundle
-from engine.sim import World
-from engine.sim._directions import DIRECTION_GAIN, refined_tables
+from vsprite.bundle import default_bundle_path, load_bundle
+from vsprite.sim import World
+from vsprite.sim._directions import DIRECTION_GAIN, refined_tables
 
 WIDE = ((-1e6, -1e6, -10.0), (1e6, 1e6, 10.0))
 HALFWAY = np.radians(22.5 + 45.0 * np.arange(8))

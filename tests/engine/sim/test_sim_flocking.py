@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
-from engine.sim import World
+from vsprite.sim import World
 
 
 def _flat_school(bundle, n, seed, half=(600.0, 400.0), **flocking):
@@ -169,9 +169,9 @@ def test_wide_separation_still_matches_brute_force(bundle):
 def test_serial_and_parallel_flocking_agree_exactly(bundle, predators):
     """Flocking with sprites added on the way (the grid and its strips grow), in a
     world large enough that the parallel driver builds the grid in parallel too
-    (engine.sim._contract.GRID_PARALLEL_MIN), gives the same bits on one thread as
+    (vsprite.sim._contract.GRID_PARALLEL_MIN), gives the same bits on one thread as
     on all: without predators (strips, SIMD sums) and with (grid rows)."""
-    from engine.sim import _contract
+    from vsprite.sim import _contract
 
     worlds = []
     for parallel in (False, True):

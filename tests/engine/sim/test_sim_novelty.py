@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from sim_bundles import make_bundle
 
-from engine.bundle import default_bundle_path, load_bundle
-from engine.sim import DEFAULT_NOVELTY, World
-from engine.sim._quality import exact_period
+from vsprite.bundle import default_bundle_path, load_bundle
+from vsprite.sim import DEFAULT_NOVELTY, World
+from vsprite.sim._quality import exact_period
 
 WIDE = ((-1e6, -1e6, -10.0), (1e6, 1e6, 10.0))
 COMPASS = np.radians(np.arange(8) * 45.0)
@@ -108,7 +108,7 @@ def test_last_transitions_and_the_log_name_real_edges(bundle):
 
 
 def test_novelty_must_be_finite_and_not_negative(bundle):
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     with pytest.raises(VspriteError):
         World(bundle, novelty=-1)

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from sim_bundles import make_bundle
 
-from engine.bundle import default_bundle_path
-from engine.sim import format_quality, measure_quality
-from engine.sim._quality import (TURN_TOLERANCE_DEG, _first_turns, footage_turn_steps,
+from vsprite.bundle import default_bundle_path
+from vsprite.sim import format_quality, measure_quality
+from vsprite.sim._quality import (TURN_TOLERANCE_DEG, _first_turns, footage_turn_steps,
                                  pointer_points)
 
 
@@ -52,7 +52,7 @@ def test_report_of_a_synthetic_bundle(bundle):
 
 
 def test_pointer_points_cover_every_wall(bundle):
-    from engine.sim import World
+    from vsprite.sim import World
 
     world = World(bundle)
     lo, hi = world.playable_box()
@@ -69,7 +69,7 @@ def test_inspect_quality_json_on_the_default_fish():
     """Issue 13's "done when" figures, at the default settings, on the default fish."""
     if not default_bundle_path().exists():
         pytest.skip("the default bundle is not installed")
-    out = subprocess.run([sys.executable, "-m", "precompute", "inspect",
+    out = subprocess.run([sys.executable, "-m", "vsprite.precompute", "inspect",
                           str(default_bundle_path()), "--quality", "--json"],
                          capture_output=True, text=True, timeout=300, check=True).stdout
     q = json.loads(out)["quality"]

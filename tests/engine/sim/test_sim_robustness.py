@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.sim import Controller, World
+from vsprite.sim import Controller, World
 
 KEY_SETS = [set(), {"right"}, {"left", "up"}, {"s"}, {"a", "w"}, {"left", "right"}]
 

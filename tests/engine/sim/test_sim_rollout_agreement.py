@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.sim import World
-from precompute.graph._rollout import greedy_rollouts
+from vsprite.sim import World
+from vsprite.precompute.graph._rollout import greedy_rollouts
 
 WIDE = ((-1e6, -1e6, -10.0), (1e6, 1e6, 10.0))
 

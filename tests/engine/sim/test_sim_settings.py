@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.errors import VspriteError
-from engine.sim import World
+from vsprite.errors import VspriteError
+from vsprite.sim import World
 
 SETTINGS = ("wall_margin", "wall_gain", "wall_look", "obstacle_margin", "obstacle_gain",
             "goal_epsilon", "heading_trim", "idle_radius", "resume_radius", "heading_keep")

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.bundle import default_bundle_path, load_bundle
-from engine.sim import World
-from engine.sim._quality import pointer_reach
+from vsprite.bundle import default_bundle_path, load_bundle
+from vsprite.sim import World
+from vsprite.sim._quality import pointer_reach
 
 
 @pytest.fixture(scope="module")

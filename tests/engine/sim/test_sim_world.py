@@ -9,9 +9,9 @@ import pytest
 
 from sim_bundles import make_bundle
 
-from engine.bundle import Bundle
-from engine.errors import VspriteError
-from engine.sim import DEFAULT_NOVELTY, Controller, World, keys_to_goal
+from vsprite.bundle import Bundle
+from vsprite.errors import VspriteError
+from vsprite.sim import DEFAULT_NOVELTY, Controller, World, keys_to_goal
 
 WIDE = ((-1e5, -1e5, -10.0), (1e5, 1e5, 10.0))  # a tank with walls out of reach
 
@@ -281,11 +281,11 @@ def test_ground_plane_moves_in_x_and_minus_z(ground_bundle):
 
 
 def test_choice_tables_give_the_cheapest_edge(bundle, odd_directions_bundle):
-    """The greedy choice decided ahead (engine.sim._choice.choice_tables) is the
+    """The greedy choice decided ahead (vsprite.sim._choice.choice_tables) is the
     cheapest out-edge at any weight between two direction tables, the first of
     equals at w = 0 and w = 1, and the cheapest in free play."""
-    from engine.sim import _choice as C
-    from engine.sim._world import _kernel_tables
+    from vsprite.sim import _choice as C
+    from vsprite.sim._world import _kernel_tables
 
     rng = np.random.default_rng(3)
     for b in (bundle, odd_directions_bundle):

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from sim_bundles import bundle_arrays
 
-from engine.bundle import Bundle
-from engine.errors import VspriteError
-from engine.sim import World
+from vsprite.bundle import Bundle
+from vsprite.errors import VspriteError
+from vsprite.sim import World
 
 WIDE = ((-1e5, -1e5, -10.0), (1e5, 1e5, 10.0))
 
@@ -244,7 +244,7 @@ def test_bad_bundle_arguments_say_what_is_wrong(fish, crab):
     world = World([fish, crab])
     with pytest.raises(VspriteError, match=r"bundle 2 is outside this world's 0\.\.1"):
         world.add(1, bundle=2)
-    with pytest.raises(VspriteError, match="engine.Bundle or an index"):
+    with pytest.raises(VspriteError, match="vsprite.Bundle or an index"):
         world.add(1, bundle="crab.vsb")
     with pytest.raises(VspriteError, match="at least one bundle"):
         World([])
@@ -253,7 +253,7 @@ def test_bad_bundle_arguments_say_what_is_wrong(fish, crab):
 
 
 def test_a_two_bundle_world_renders_both_species_in_one_call(gl, fish, crab):
-    from engine.render import Camera, Renderer
+    from vsprite.render import Camera, Renderer
 
     world = World([fish, crab], bounds=((-200, -200, -10), (200, 200, 10)), seed=1)
     world.add(1, position=(-60.0, 0.0, 0.0))

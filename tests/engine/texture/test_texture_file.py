@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from texture_testkit import make_texture
 
-from engine.bundle import TEXTURE_SCHEMA, read_meta, write_container
-from engine.errors import BundleError
-from engine.texture import load_texture, save_texture
+from vsprite.bundle import TEXTURE_SCHEMA, read_meta, write_container
+from vsprite.errors import BundleError
+from vsprite.texture import load_texture, save_texture
 
 
 def test_round_trip_keeps_every_array_and_is_byte_identical(tmp_path):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from texture_testkit import chain_edges, csr, make_texture
 
-from engine.errors import VspriteError
-from engine.texture import PlaySequence, TexturePlayer, compose_frame, edge_cdf
+from vsprite.errors import VspriteError
+from vsprite.texture import PlaySequence, TexturePlayer, compose_frame, edge_cdf
 
 
 def fan_texture(value=None, sigma=1.0):

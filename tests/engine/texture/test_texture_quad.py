@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from texture_testkit import make_texture
 
-from engine.bundle import BUNDLE_SCHEMA, Bundle, validate
-from engine.errors import VspriteError
-from engine.render import Camera, Renderer, read_framebuffer
-from engine.texture import TexturePlayer, TextureQuad
+from vsprite.bundle import BUNDLE_SCHEMA, Bundle, validate
+from vsprite.errors import VspriteError
+from vsprite.render import Camera, Renderer, read_framebuffer
+from vsprite.texture import TexturePlayer, TextureQuad
 
 W, H = 320, 240
 COLOURS = {"top-left": (255, 0, 0), "top-right": (0, 255, 0), "bottom-left": (0, 0, 255),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.texture import texture_from_arrays
+from vsprite.texture import texture_from_arrays
 
 
 def numbered_frames(n: int, size=(16, 12)) -> np.ndarray:

@@ -6,15 +6,15 @@ import textwrap
 
 import pytest
 
-from engine.bundle import default_bundle_path, load_bundle
+from vsprite.bundle import default_bundle_path, load_bundle
 
 
 @pytest.fixture(scope="session")
 def swim_bundle_path(tmp_path_factory):
     """A bundle built by ``vsprite build`` from 1,500 sprites of a synthetic fish
     swimming in every direction (ground plane, 32 px tiles, known velocities)."""
-    from precompute.graph import BuildOptions, build_bundle
-    from precompute.graph.synthetic import swimming_sprites
+    from vsprite.precompute.graph import BuildOptions, build_bundle
+    from vsprite.precompute.graph.synthetic import swimming_sprites
 
     sprites = swimming_sprites(1500, tile=32, seed=0)
     built = build_bundle(sprites, BuildOptions(), source="swim.sprites", progress=False)

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from precompute.animate import build_problem, load_scene, plan_scene
-from precompute.animate._render import frame_schedule, render_frames, scene_camera
-from precompute.cli import main
+from vsprite.precompute.animate import build_problem, load_scene, plan_scene
+from vsprite.precompute.animate._render import frame_schedule, render_frames, scene_camera
+from vsprite.precompute.cli import main
 
 SCENE = """
 units = "body"
@@ -63,7 +63,7 @@ def test_animate_writes_video_plan_and_report(tmp_path, scene_file, swim_bundle_
     a = plan["sprites"][0]
     assert len(a["sprite"]) == len(a["position"]) == len(a["source_frame"]) == 50
     # Positions integrate the chosen sprites' velocities (ground plane: v along -z).
-    from engine.bundle import load_bundle
+    from vsprite.bundle import load_bundle
 
     bundle = load_bundle(swim_bundle_path)
     pos = np.array(a["position"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.animate import make_curve
+from vsprite.precompute.animate import make_curve
 
 
 @pytest.mark.parametrize("kind, points, on_curve", [

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from precompute.animate import (body_length, build_graph, cost_unit, distances, path_tables,
+from vsprite.precompute.animate import (body_length, build_graph, cost_unit, distances, path_tables,
                                 shortest_path)
 
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from engine.errors import VspriteError
-from precompute.animate import load_scene
-from precompute.animate._toml_lines import key_lines
+from vsprite.errors import VspriteError
+from vsprite.precompute.animate import load_scene
+from vsprite.precompute.animate._toml_lines import key_lines
 
 DEMOS = Path(__file__).resolve().parents[3] / "demos" / "scenes"
 

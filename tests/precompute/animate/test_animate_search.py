@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.animate import (build_problem, load_scene, plan_scene, random_walks)
-from precompute.animate._terms import CollisionTerm, FrameTerm, PathTerm, TimedPathTerm
+from vsprite.precompute.animate import (build_problem, load_scene, plan_scene, random_walks)
+from vsprite.precompute.animate._terms import CollisionTerm, FrameTerm, PathTerm, TimedPathTerm
 
 
 def _plan(scene_file, bundle, text, **overrides):
@@ -264,7 +264,7 @@ def test_backward_playback_only_where_allowed(scene_file, swim_bundle):
 
 
 def test_random_walks_draw_exp_minus_f_over_sigma(swim_bundle, scene_file):
-    from precompute.animate import Evaluator, continuation
+    from vsprite.precompute.animate import Evaluator, continuation
 
     start = int(np.argmax(np.diff(swim_bundle.edge_offsets)))  # the most successors
     text = f"""
@@ -389,8 +389,8 @@ def test_area_from_a_mask_image(scene_file, swim_bundle, tmp_path):
 
 @pytest.mark.parametrize("plane", ["ground", "image"])
 def test_world_positions_use_the_simulations_motion_plane(scene_file, swim_bundle, plane):
-    from engine.bundle import Bundle
-    from engine.sim import World
+    from vsprite.bundle import Bundle
+    from vsprite.sim import World
 
     bundle = Bundle({**swim_bundle.meta, "plane": plane}, swim_bundle.arrays())
     text = """

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from engine.bundle import load_bundle
-from precompute.cli import main
-from precompute.extract._sprites_file import SpriteSet, save_sprites
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.bundle import load_bundle
+from vsprite.precompute.cli import main
+from vsprite.precompute.extract import SpriteSet, save_sprites
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 
 @pytest.fixture(scope="module")
@@ -165,8 +165,8 @@ def test_bad_options(sprites_file, tmp_path, capsys):
 @pytest.fixture(scope="module")
 def tank_bundle(tmp_path_factory):
     """Synthetic fish-tank footage -> `vsprite make` -> bundle (about 10 s)."""
-    synth = pytest.importorskip("assets.synth")
-    pytest.importorskip("precompute.cli.extract")
+    synth = pytest.importorskip("vsprite.assets.synth")
+    pytest.importorskip("vsprite.precompute.cli.extract")
     folder = tmp_path_factory.mktemp("tank")
     video, _ = synth.write_fishtank(folder / "tank.mp4", frames=900, seed=1, size=(320, 240))
     out = folder / "tank.vsb"
@@ -212,7 +212,7 @@ def test_make_on_synthetic_tank_steers_the_fish(tank_bundle):
 
 
 def test_make_rejects_bad_build_options_before_extracting(tmp_path, capsys):
-    pytest.importorskip("precompute.cli.extract")
+    pytest.importorskip("vsprite.precompute.cli.extract")
     out = tmp_path / "x.vsb"
     video = tmp_path / "missing.mp4"
     assert main(["make", str(video), "-o", str(out), "--alpha", "2"]) == 2
@@ -222,10 +222,10 @@ def test_make_rejects_bad_build_options_before_extracting(tmp_path, capsys):
 
 def test_make_on_real_footage_gives_a_safe_steerable_bundle(opencv_sample, tmp_path, capsys):
     """Pedestrians in OpenCV's vtest.avi: invariants, and steering where they walk."""
-    pytest.importorskip("precompute.cli.extract")
+    pytest.importorskip("vsprite.precompute.cli.extract")
     from scipy.sparse.csgraph import connected_components
 
-    from precompute.graph import EdgeList, bellman_residual
+    from vsprite.precompute.graph import EdgeList, bellman_residual
 
     video = opencv_sample("vtest.avi")
     out = tmp_path / "walkers.vsb"

@@ -13,9 +13,9 @@ import zipfile
 
 import pytest
 
-from precompute.cli import main
-from precompute.extract._sprites_file import save_sprites
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.precompute.cli import main
+from vsprite.precompute.extract import save_sprites
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 #: /proc passes os.access() for root and still refuses to create anything in it.
 PROC_REFUSES = os.access("/proc", os.W_OK)
@@ -53,7 +53,7 @@ def _with_meta(src, dst, **changes):
 
 
 def test_inspect_sheet_must_be_a_png(tmp_path, capsys):
-    from engine.bundle import default_bundle_path
+    from vsprite.bundle import default_bundle_path
 
     assert main(["inspect", str(default_bundle_path()), "--sheet",
                  str(tmp_path / "s.txt")]) == 2
@@ -62,7 +62,7 @@ def test_inspect_sheet_must_be_a_png(tmp_path, capsys):
 
 
 def test_inspect_plots_onto_a_file_is_one_line(tmp_path, capsys):
-    from engine.bundle import default_bundle_path
+    from vsprite.bundle import default_bundle_path
 
     (tmp_path / "plots").write_text("not a folder")
     assert main(["inspect", str(default_bundle_path()), "--plots",
@@ -74,7 +74,7 @@ def test_inspect_plots_onto_a_file_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("option, path", [("--plots", "/proc/vsprite-plots"),
                                           ("--sheet", "/proc/vsprite-sheet.png")])
 def test_inspect_into_a_folder_that_refuses_writes_is_one_line(option, path, capsys):
-    from engine.bundle import default_bundle_path
+    from vsprite.bundle import default_bundle_path
 
     assert main(["inspect", str(default_bundle_path()), option, path]) == 2
     _one_line(capsys, path, "cannot write")
@@ -82,7 +82,7 @@ def test_inspect_into_a_folder_that_refuses_writes_is_one_line(option, path, cap
 
 @pytest.mark.skipif(os.getuid() == 0, reason="root writes into read-only folders")
 def test_inspect_plots_into_an_unwritable_folder_is_one_line(tmp_path, capsys):
-    from engine.bundle import default_bundle_path
+    from vsprite.bundle import default_bundle_path
 
     locked = tmp_path / "locked"
     locked.mkdir(mode=0o555)
@@ -92,7 +92,7 @@ def test_inspect_plots_into_an_unwritable_folder_is_one_line(tmp_path, capsys):
 
 @pytest.mark.skipif(not PROC_REFUSES, reason="needs a /proc that access() calls writable")
 def test_render_onto_a_filesystem_that_refuses_writes_is_one_line():
-    result = subprocess.run([sys.executable, "-m", "precompute", "render", "--frames", "2",
+    result = subprocess.run([sys.executable, "-m", "vsprite.precompute", "render", "--frames", "2",
                              "--size", "64x48", "-o", "/proc/vsprite.mp4"],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 2, result.stderr

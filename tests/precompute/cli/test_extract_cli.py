@@ -16,7 +16,7 @@ import pytest
 
 
 def vsprite(*args, timeout=180):
-    return subprocess.run([sys.executable, "-m", "precompute", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "vsprite.precompute", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -38,7 +38,7 @@ def assert_nothing_written(folder):
 
 @pytest.fixture(scope="module")
 def small_tank(tmp_path_factory):
-    from assets.synth import write_fishtank
+    from vsprite.assets.synth import write_fishtank
 
     path = tmp_path_factory.mktemp("cli") / "tank.mp4"
     write_fishtank(path, frames=90, seed=4, size=(240, 180))
@@ -94,7 +94,7 @@ def test_zero_frames(tmp_path):
 
 
 def test_nothing_moves(tmp_path):
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     still = tmp_path / "still.mp4"
     rng = np.random.default_rng(0)
@@ -146,7 +146,7 @@ _START: dict = {}
 
 
 def test_ctrl_c_leaves_nothing(tmp_path):
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     # A long, cheap clip: a square gliding over a static texture.
     clip = tmp_path / "long.mp4"
@@ -159,7 +159,7 @@ def test_ctrl_c_leaves_nothing(tmp_path):
             f[100:140, x:x + 40] = (250, 250, 30)
             w.write(f)
     out = tmp_path / "long.sprites"
-    proc = subprocess.Popen([sys.executable, "-m", "precompute", "extract", str(clip), "-o",
+    proc = subprocess.Popen([sys.executable, "-m", "vsprite.precompute", "extract", str(clip), "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _START[proc.pid] = time.monotonic()
     # Wait until it is working: imports take about 1.5 s of CPU; interrupt at 2.5 s.

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from engine.cli import ENGINE_COMMANDS, build_parser
-from precompute.cli import OFFLINE_COMMANDS, PRECOMPUTE_COMMANDS
+from vsprite.cli import ENGINE_COMMANDS, build_parser
+from vsprite.precompute.cli import OFFLINE_COMMANDS, PRECOMPUTE_COMMANDS
 
 
 def _parser():
@@ -106,7 +106,7 @@ def test_numeric_option_is_bounded_and_documented(words, option, capsys):
     else:
         assert hasattr(t, "limits") and hasattr(t, "low"), (
             f"{' '.join(words)} {option} uses type={getattr(t, '__name__', t)}; use a bounded "
-            f"type from engine.cli._types")
+            f"type from vsprite.cli.option_types")
         # A limit on each side: an option that can cost memory or time has an upper one.
         assert t.high is not None, f"{option} has no upper limit"
         values, good = _out_of_range(t), _within(t)
@@ -139,7 +139,7 @@ def test_numeric_option_is_bounded_and_documented(words, option, capsys):
 ])
 def test_the_reported_command_lines_are_one_line(tmp_path, argv, needle):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[3])}
-    result = subprocess.run([sys.executable, "-m", "precompute", *argv], cwd=tmp_path,
+    result = subprocess.run([sys.executable, "-m", "vsprite.precompute", *argv], cwd=tmp_path,
                             env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and needle in result.stderr, result.stderr

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from precompute.cli import main
-from precompute.extract._sprites_file import save_sprites
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.precompute.cli import main
+from vsprite.precompute.extract import save_sprites
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 SCENE = """\
 units = "body"
@@ -36,8 +36,8 @@ beam_width = 4
 @pytest.fixture(scope="module")
 def originals(tmp_path_factory):
     """Real inputs of every kind, in one folder: footage, sprites, bundle, scene."""
-    from assets.synth import write_fishtank
-    from engine.bundle import default_bundle_path
+    from vsprite.assets.synth import write_fishtank
+    from vsprite.bundle import default_bundle_path
 
     folder = tmp_path_factory.mktemp("inputs")
     write_fishtank(folder / "in.mp4", frames=90, seed=4, size=(240, 180))

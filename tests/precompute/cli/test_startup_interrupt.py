@@ -39,7 +39,7 @@ def _numpy_loaded(pid) -> bool:
 @pytest.mark.parametrize("delay", [0.0, 0.05, 0.15])
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_ctrl_c_during_start_up_is_one_line(tmp_path, command, delay):
-    proc = subprocess.Popen([sys.executable, "-m", "precompute", *COMMANDS[command]],
+    proc = subprocess.Popen([sys.executable, "-m", "vsprite.precompute", *COMMANDS[command]],
                             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from precompute.cli import main
+from vsprite.precompute.cli import main
 
 
 def _users_folder(path):
@@ -59,7 +59,7 @@ def test_render_and_texture_refuse_a_folder_of_the_users(tmp_path, command):
         clip = tmp_path / "clip.mp4"
         assert main(["synth", "periodic", "-o", str(clip), "--frames", "40"]) == 0
         argv = ["texture", str(clip), "-o", str(folder), "--seconds", "1"]
-    result = subprocess.run([sys.executable, "-m", "precompute", *argv], capture_output=True,
+    result = subprocess.run([sys.executable, "-m", "vsprite.precompute", *argv], capture_output=True,
                             text=True, timeout=300)
     assert result.returncode != 0
     assert "Traceback" not in result.stderr

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.costs import (candidate_chunk, fast_transition_topk, pair_distances,
+from vsprite.precompute.costs import (candidate_chunk, fast_transition_topk, pair_distances,
                               prepare_candidates, sprite_features, transition_topk)
-from precompute.costs._candidates import lower_bound_rows, projection_basis
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.precompute.costs._candidates import lower_bound_rows, projection_basis
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 
 def _recall(exact, fast) -> float:
@@ -102,7 +102,7 @@ def test_chunks_are_independent_of_how_rows_are_split(fish):
 
 def test_fast_path_matches_the_exact_top_k_on_vtest(opencv_sample):
     """Pedestrians of OpenCV's vtest.avi: real tiles, many runs, several walkers."""
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     s = extract_sprites(opencv_sample("vtest.avi"), objects=8, end=300, progress=False,
                         mirror=True)

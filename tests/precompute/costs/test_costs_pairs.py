@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.costs import (CostWeights, distance_matrix, frame_features, pair_distances,
+from vsprite.precompute.costs import (CostWeights, distance_matrix, frame_features, pair_distances,
                               sprite_features, successor_distances)
 
 

@@ -7,10 +7,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from precompute.costs import (CostWeights, binomial_weights, distance_matrix, frame_features,
+from vsprite.precompute.costs import (CostWeights, binomial_weights, distance_matrix, frame_features,
                               run_bounds, sprite_features, topk_from_matrix,
                               transition_cost_matrix, transition_topk, window_filter)
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 
 def _runs(n, breaks):

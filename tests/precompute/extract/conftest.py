@@ -47,7 +47,7 @@ def truth_tools():
 @pytest.fixture(scope="session")
 def fishtank_clip(tmp_path_factory):
     """600 frames (20 s) of one fish, 480x360, encoded as the generator does."""
-    from assets.synth import load_truth, write_fishtank
+    from vsprite.assets.synth import load_truth, write_fishtank
 
     path = tmp_path_factory.mktemp("fishtank") / "tank.mp4"
     video, truth_path = write_fishtank(path, frames=600, seed=3, fish=1)
@@ -56,7 +56,7 @@ def fishtank_clip(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fishtank_sprites(fishtank_clip):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     video, truth = fishtank_clip
     sprites = extract_sprites(video, return_mattes=True)
@@ -67,7 +67,7 @@ def fishtank_sprites(fishtank_clip):
 @pytest.fixture(scope="session")
 def multifish_clip(tmp_path_factory):
     """450 frames of three fish that cross and overlap."""
-    from assets.synth import load_truth, write_fishtank
+    from vsprite.assets.synth import load_truth, write_fishtank
 
     path = tmp_path_factory.mktemp("multifish") / "school.mp4"
     video, truth_path = write_fishtank(path, frames=450, seed=2, fish=3)

@@ -9,7 +9,7 @@ from PIL import Image
 
 
 def test_running_median(fishtank_clip, truth_tools):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     video, truth = fishtank_clip
     sprites = extract_sprites(video, background="running", end=200, return_mattes=True)
@@ -20,8 +20,8 @@ def test_running_median(fishtank_clip, truth_tools):
 
 
 def test_background_image(fishtank_clip, tmp_path, truth_tools):
-    from assets.synth import FishtankScene
-    from precompute.extract import extract_sprites
+    from vsprite.assets.synth import FishtankScene
+    from vsprite.precompute.extract import extract_sprites
 
     video, truth = fishtank_clip
     plate = FishtankScene(1, seed=3).background  # the empty tank, exactly
@@ -34,8 +34,8 @@ def test_background_image(fishtank_clip, tmp_path, truth_tools):
 
 
 def test_background_image_of_wrong_size(fishtank_clip, tmp_path):
-    from engine.errors import VspriteError
-    from precompute.extract import extract_sprites
+    from vsprite.errors import VspriteError
+    from vsprite.precompute.extract import extract_sprites
 
     video, _ = fishtank_clip
     path = tmp_path / "small.png"
@@ -63,7 +63,7 @@ def _green_screen_clip(folder, frames=30, size=(160, 120)):
 
 
 def test_key_colour(tmp_path):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     centres = _green_screen_clip(tmp_path / "frames")
     sprites = extract_sprites(tmp_path / "frames", background="#00ff00", fps=25)
@@ -78,8 +78,8 @@ def test_key_colour(tmp_path):
 
 @pytest.mark.parametrize("text", ["#00ff0", "#gg0000", "nosuchfile.png"])
 def test_bad_background_option(text):
-    from engine.errors import VspriteError
-    from precompute.extract import parse_background
+    from vsprite.errors import VspriteError
+    from vsprite.precompute.extract import parse_background
 
     with pytest.raises(VspriteError, match="--background"):
         parse_background(text)

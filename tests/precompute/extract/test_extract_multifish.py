@@ -10,7 +10,7 @@ from scipy import ndimage
 
 @pytest.fixture(scope="module")
 def school(multifish_clip, truth_tools):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     video, truth = multifish_clip
     sprites = extract_sprites(video, objects=3, return_mattes=True)

@@ -140,7 +140,7 @@ def test_positions_follow_the_convention(fishtank_sprites):
 
 
 def test_file_round_trip(fishtank_sprites, tmp_path):
-    from precompute.extract import load_sprites, save_sprites
+    from vsprite.precompute.extract import load_sprites, save_sprites
 
     sprites = fishtank_sprites[0]
     path = save_sprites(tmp_path / "tank.sprites", sprites.meta, sprites.arrays())
@@ -153,7 +153,7 @@ def test_file_round_trip(fishtank_sprites, tmp_path):
 
 
 def test_extraction_is_deterministic(fishtank_clip, tmp_path):
-    from precompute.extract import extract_sprites, save_sprites
+    from vsprite.precompute.extract import extract_sprites, save_sprites
 
     video, truth = fishtank_clip
     files = []
@@ -164,7 +164,7 @@ def test_extraction_is_deterministic(fishtank_clip, tmp_path):
 
 
 def test_mirror_adds_flipped_runs(fishtank_clip):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     video, truth = fishtank_clip
     plain = extract_sprites(video, end=90)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.extract import _kernels as k
-from precompute.extract._background import median_plate
+from vsprite.precompute.extract import _kernels as k
+from vsprite.precompute.extract._background import median_plate
 
 
 @pytest.mark.parametrize("samples", [1, 2, 7, 30, 31])

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from precompute.extract import _matte_kernels as mk
-from precompute.extract._segment import _feather_weights, clean_crop, difference_matte
+from vsprite.precompute.extract import _matte_kernels as mk
+from vsprite.precompute.extract._segment import _feather_weights, clean_crop, difference_matte
 
 _SQUARE = np.ones((3, 3), bool)
 

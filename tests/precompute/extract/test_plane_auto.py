@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from precompute.extract._plane import choose_plane
+from vsprite.precompute.extract._plane import choose_plane
 
 
 def _blobs(rows, sizes, rng, noise=0.05):

@@ -1,6 +1,6 @@
 """The hard cases of real footage against per-pixel truth (issue 11).
 
-The floor scene (``assets.synth._floor``): a beetle with a cast shadow on a
+The floor scene (``vsprite.assets.synth._floor``): a beetle with a cast shadow on a
 wooden floor, written through low-bitrate H.264, resting for 60 % of the clip
 and never leaving the frame. So a plain median plate contains it, the shadow is
 far from the plate, and codec blocks sit next to it.
@@ -17,7 +17,7 @@ _LUMA = np.array([0.299, 0.587, 0.114])
 
 @pytest.fixture(scope="module")
 def floor_clip(tmp_path_factory):
-    from assets.synth import load_floor_truth, write_floor
+    from vsprite.assets.synth import load_floor_truth, write_floor
 
     path = tmp_path_factory.mktemp("floor") / "floor.mp4"
     video, truth_path = write_floor(path, frames=300, seed=1)
@@ -25,7 +25,7 @@ def floor_clip(tmp_path_factory):
 
 
 def _extract(video, **options):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     return extract_sprites(video, return_mattes=True, **options)
 
@@ -109,10 +109,10 @@ def test_shadows_keep_puts_the_shadow_back(floor_clip, floor_sprites):
 def test_grey_footage_keeps_shadows(tmp_path):
     """On grey footage every darker pixel lies on the plate's colour line: the
     colour test is off there."""
-    from assets.synth._floor import FloorScene
+    from vsprite.assets.synth._floor import FloorScene
 
-    from engine.io import open_video_writer
-    from precompute.extract import extract_sprites
+    from vsprite.io import open_video_writer
+    from vsprite.precompute.extract import extract_sprites
 
     scene = FloorScene(90, seed=2, size=(160, 120), rest=0.0)
     path = tmp_path / "grey.mp4"
@@ -126,14 +126,14 @@ def test_grey_footage_keeps_shadows(tmp_path):
 
 
 def test_bad_shadows_option_is_one_line(floor_clip):
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     with pytest.raises(VspriteError, match="--shadows maybe"):
         _extract(floor_clip[0], shadows="maybe")
 
 
 def test_fragments_and_merges_are_found_at_the_reference_depth():
-    from precompute.extract._runs import outliers
+    from vsprite.precompute.extract._runs import outliers
 
     area = np.full(40, 400.0)
     depth = np.linspace(0.8, 1.6, 40)
@@ -146,7 +146,7 @@ def test_fragments_and_merges_are_found_at_the_reference_depth():
 
 
 def test_quality_warnings_name_the_fix(floor_sprites):
-    from precompute.extract import SpriteSet, quality_warnings
+    from vsprite.precompute.extract import SpriteSet, quality_warnings
 
     sprites, _ = floor_sprites
     assert not [w for w in quality_warnings(sprites) if "plate" in w]
@@ -167,10 +167,10 @@ def test_cli_takes_shadows_and_prints_warnings(floor_clip, tmp_path):
     import subprocess
     import sys
 
-    from precompute.extract import load_sprites
+    from vsprite.precompute.extract import load_sprites
 
     out = tmp_path / "floor.sprites"
-    r = subprocess.run([sys.executable, "-m", "precompute", "extract", str(floor_clip[0]),
+    r = subprocess.run([sys.executable, "-m", "vsprite.precompute", "extract", str(floor_clip[0]),
                         "-o", str(out), "--shadows", "keep"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     warnings = [line for line in r.stderr.splitlines() if line.startswith("vsprite: warning:")]
@@ -179,7 +179,7 @@ def test_cli_takes_shadows_and_prints_warnings(floor_clip, tmp_path):
     sprites = load_sprites(out)
     assert sprites.meta["shadows"] == "keep"
     assert sprites.meta["options"]["shadows"] == "keep"
-    bad = subprocess.run([sys.executable, "-m", "precompute", "extract", str(floor_clip[0]),
+    bad = subprocess.run([sys.executable, "-m", "vsprite.precompute", "extract", str(floor_clip[0]),
                           "-o", str(tmp_path / "x.sprites"), "--shadows", "maybe"],
                          capture_output=True, text=True)
     assert bad.returncode != 0 and "--shadows" in bad.stderr
@@ -199,7 +199,7 @@ def test_graphcut_matte_follows_the_beetle(floor_clip, floor_sprites):
 
 
 def test_bad_matte_option_is_one_line(floor_clip):
-    from engine.errors import VspriteError
+    from vsprite.errors import VspriteError
 
     with pytest.raises(VspriteError, match="--matte snake"):
         _extract(floor_clip[0], matte="snake")

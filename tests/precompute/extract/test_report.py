@@ -6,7 +6,7 @@ import numpy as np
 
 
 def test_summary_numbers(fishtank_sprites):
-    from precompute.extract.report import summarise
+    from vsprite.precompute.extract.report import summarise
 
     sprites = fishtank_sprites[0]
     s = summarise(sprites)
@@ -21,7 +21,7 @@ def test_summary_numbers(fishtank_sprites):
 
 def test_contact_sheet_draws_arrows_along_velocity(fishtank_sprites):
     """The red arrow in each cell points the way the sprite moves."""
-    from precompute.extract.report import contact_sheet, sample_indices
+    from vsprite.precompute.extract.report import contact_sheet, sample_indices
 
     sprites = fishtank_sprites[0]
     sheet = np.asarray(contact_sheet(sprites, count=16, columns=4)).astype(int)

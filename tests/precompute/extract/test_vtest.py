@@ -8,7 +8,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def pedestrians(opencv_sample):
-    from precompute.extract import extract_sprites
+    from vsprite.precompute.extract import extract_sprites
 
     return extract_sprites(opencv_sample("vtest.avi"), objects=8, plane="ground")
 
@@ -56,7 +56,7 @@ def test_ground_velocity_points_along_the_floor(pedestrians):
 def test_contact_sheet(pedestrians, tmp_path):
     from PIL import Image
 
-    from precompute.extract.report import write_sheet
+    from vsprite.precompute.extract.report import write_sheet
 
     path = tmp_path / "vtest_sheet.png"
     write_sheet(pedestrians, path)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from engine.errors import VspriteError
-from precompute.footage import add_footage_options, footage_from_args, open_footage
+from vsprite.errors import VspriteError
+from vsprite.precompute.footage import add_footage_options, footage_from_args, open_footage
 
 
 def _frames(n=12, size=(64, 48)):
@@ -26,7 +26,7 @@ def _frames(n=12, size=(64, 48)):
 
 @pytest.fixture(scope="module")
 def video(tmp_path_factory):
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     path = tmp_path_factory.mktemp("footage") / "clip.mp4"
     with open_video_writer(path, fps=25) as w:
@@ -120,7 +120,7 @@ def test_sample_spreads_frames_over_the_range(video, tmp_path, kind):
 
 
 def test_streaming_memory_does_not_grow(tmp_path):
-    from engine.io import open_video_writer
+    from vsprite.io import open_video_writer
 
     path = tmp_path / "long.mp4"
     frames = _frames(12, size=(320, 240))

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from precompute.graph import BuildOptions, build_bundle
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.precompute.graph import BuildOptions, build_bundle
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 
 @pytest.fixture(scope="session")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components
 
-from engine.bundle import load_bundle
-from precompute.graph import (BuildOptions, EdgeList, bellman_residual, build_bundle,
+from vsprite.bundle import load_bundle
+from vsprite.precompute.graph import (BuildOptions, EdgeList, bellman_residual, build_bundle,
                               greedy_rollouts, value_iteration)
 
 HEADING_GOAL_DEG = 20.0

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.errors import VspriteError
-from precompute.graph import (close_to_component, edges_from_arrays, fill_dead_ends,
+from vsprite.errors import VspriteError
+from vsprite.precompute.graph import (close_to_component, edges_from_arrays, fill_dead_ends,
                               largest_scc, reaching)
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from engine.errors import VspriteError
-from precompute.graph import BuildOptions, build_bundle, cluster, dask_chunk_mapper
-from precompute.graph.synthetic import swimming_sprites
+from vsprite.errors import VspriteError
+from vsprite.precompute.graph import BuildOptions, build_bundle, cluster, dask_chunk_mapper
+from vsprite.precompute.graph.synthetic import swimming_sprites
 
 distributed = pytest.importorskip(
     "distributed", reason="dask.distributed is not installed (pip install "
@@ -59,8 +59,8 @@ def test_scheduler_and_workers_together_are_refused():
 
 def test_workers_option_runs_a_local_cluster_from_the_cli(sprites, tmp_path):
     """`vsprite build --workers 2` (worker processes) against the in-process build."""
-    from precompute.cli import main
-    from precompute.extract._sprites_file import save_sprites
+    from vsprite.precompute.cli import main
+    from vsprite.precompute.extract import save_sprites
 
     src = save_sprites(tmp_path / "fish.sprites", sprites.meta, sprites.arrays())
     assert main(["build", str(src), "-o", str(tmp_path / "a.vsb")]) == 0
@@ -70,7 +70,7 @@ def test_workers_option_runs_a_local_cluster_from_the_cli(sprites, tmp_path):
 
 
 def test_exact_with_a_cluster_is_refused_before_any_work(tmp_path, capsys):
-    from precompute.cli import main
+    from vsprite.precompute.cli import main
 
     missing = tmp_path / "none.sprites"  # never read: the options fail first
     assert main(["build", str(missing), "--exact", "--workers", "2"]) == 2

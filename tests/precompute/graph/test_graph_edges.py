@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from precompute.graph import edges_from_arrays, largest_scc, prune_candidates, subgraph
+from vsprite.precompute.graph import edges_from_arrays, largest_scc, prune_candidates, subgraph
 
 
 def test_prune_keeps_jumps_within_the_threshold_and_every_original():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from precompute.graph import BuildOptions, build_bundle
+from vsprite.precompute.graph import BuildOptions, build_bundle
 
 
 def _original_edges(arrays) -> set:

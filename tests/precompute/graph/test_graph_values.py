@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from precompute.graph import (bellman_backup, bellman_residual, blend_in_values,
+from vsprite.precompute.graph import (bellman_backup, bellman_residual, blend_in_values,
                               compass_directions, direction_cost, edges_from_arrays,
                               value_iteration)
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from assets.synth._periodic import periodic_clip
-from engine.texture import load_texture
-from precompute.cli import main
-from precompute.footage import open_footage
+from vsprite.assets.synth._periodic import periodic_clip
+from vsprite.texture import load_texture
+from vsprite.precompute.cli import main
+from vsprite.precompute.footage import open_footage
 
 
 @pytest.fixture(scope="module")

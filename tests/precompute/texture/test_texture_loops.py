@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from assets.synth._periodic import periodic_clip
-from engine.errors import VspriteError
-from precompute.texture import (PrimitiveLoops, TextureOptions, analyse, build_texture,
+from vsprite.assets.synth._periodic import periodic_clip
+from vsprite.errors import VspriteError
+from vsprite.precompute.texture import (PrimitiveLoops, TextureOptions, analyse, build_texture,
                                 compound_loop_table, find_loop, loop_sequence, pair_distances,
                                 play, schedule_jumps)
 

@@ -9,9 +9,9 @@ to a swinging one.
 import numpy as np
 import pytest
 
-from assets.synth._pendulum import pendulum_clip
-from engine.texture import TexturePlayer
-from precompute.texture import TextureOptions, analyse, build_texture
+from vsprite.assets.synth._pendulum import pendulum_clip
+from vsprite.texture import TexturePlayer
+from vsprite.precompute.texture import TextureOptions, analyse, build_texture
 
 STEPS = 10_000
 SEEDS = (0, 1, 2)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from assets.synth._backforth import backforth_clip
-from engine.texture import TexturePlayer
-from precompute.texture import (TextureOptions, analyse, analyse_symmetry, build_texture,
+from vsprite.assets.synth._backforth import backforth_clip
+from vsprite.texture import TexturePlayer
+from vsprite.precompute.texture import (TextureOptions, analyse, analyse_symmetry, build_texture,
                                 pair_distances, successor_distances, symmetry_weights)
 
 
@@ -42,7 +42,7 @@ def test_symmetric_analysis_finds_the_turning_frames(clip, symmetric):
 def test_the_symmetric_analysis_skips_the_all_pairs_matrix(clip, symmetric):
     assert symmetric.distance is None and symmetric.cost is None
     # Same answer when the full matrix is at hand (hybrid mode computes it).
-    from precompute.costs import distance_matrix, frame_features
+    from vsprite.precompute.costs import distance_matrix, frame_features
 
     d = distance_matrix(frame_features(clip.frames), progress=False)
     with_matrix = analyse_symmetry(clip.frames, 5, 0.3, 5, distance=d)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from engine.texture import TexturePlayer
-from precompute.footage import open_footage
-from precompute.texture import TextureOptions, analyse, build_texture, pair_distances
+from vsprite.texture import TexturePlayer
+from vsprite.precompute.footage import open_footage
+from vsprite.precompute.texture import TextureOptions, analyse, build_texture, pair_distances
 
 END = 51
 

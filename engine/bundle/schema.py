@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._container import ArraySpec, Schema
-from ._meta import Field, choice, integer, number
+from .meta import Field, choice, integer, number
 
 # ---------------------------------------------------------------- metadata fields
 # Ranges are generous for any real footage and build, and tight enough that no

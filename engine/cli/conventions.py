@@ -1,15 +1,15 @@
 """The conventions every ``vsprite`` subcommand holds, in one place.
 
 * ``--version`` and ``-q/--quiet`` on every subcommand (:func:`add_common_options`,
-  added by :func:`engine.cli.build_parser` to each one, so none can miss them);
+  added by :func:`vsprite.cli.build_parser` to each one, so none can miss them);
 * ``-o`` optional, its default derived from the input's name (:func:`derived_output`);
 * ``default`` wherever a bundle is read (:func:`bundle_file`);
 * results (what was written, a report) on stdout, messages (progress, notes,
-  warnings) on stderr (:func:`result`, :func:`engine.io.note`);
+  warnings) on stderr (:func:`result`, :func:`vsprite.io.note`);
 * times as seconds, ``[HH:]MM:SS[.s]`` or ``#FRAME`` (:func:`time_position`).
 
 Errors are one line ``vsprite CMD: error: ...`` (argparse, see ``_parser``) or
-``vsprite: error: ...`` (:func:`engine.cli._run.run_command`).
+``vsprite: error: ...`` (:func:`vsprite.cli._run.run_command`).
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ _MAX_SECONDS = 86_400.0
 def time_position(text: str) -> TimePosition:
     """``--start``/``--end``: ``12.5`` (seconds), ``1:02.5`` or ``00:01:02.5``
     (``[HH:]MM:SS.s``, as FFmpeg's ``-ss``), or ``#300`` (frame 300, counting from 0)."""
-    from ._types import frame_number
+    from .option_types import frame_number
 
     raw = text.strip()
     if raw.startswith("#"):
@@ -171,7 +171,7 @@ def time_position(text: str) -> TimePosition:
 
 
 time_position.limits = "[0, 86400] s, or #0..#100000000"
-# The limits as numbers, as :func:`engine.cli._types.bounded` gives them (for tests).
+# The limits as numbers, as :func:`vsprite.cli.option_types.bounded` gives them (for tests).
 time_position.low, time_position.high = 0.0, _MAX_SECONDS
 time_position.low_open = time_position.high_open = time_position.integer = False
 

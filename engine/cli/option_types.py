@@ -6,7 +6,7 @@ Every numeric option goes through :func:`bounded` (or one of the shortcuts built
 on it): the value must be finite and inside limits chosen so that no option can
 make memory or time explode (``--count 1000000000``, ``--seconds 1e9``). Each
 type carries its limits as ``.limits`` text; the ``--help`` formatter of
-:mod:`engine.cli` appends that text to the option's help, so the limits shown are
+:mod:`vsprite.cli` appends that text to the option's help, so the limits shown are
 always the ones enforced.
 """
 

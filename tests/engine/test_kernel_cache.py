@@ -1,0 +1,54 @@
+"""numba's cache is stamped with every kernel source of the package (vsprite.kernel_cache)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+from vsprite import kernel_cache
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_cached_kernel_module_installs_the_locator_first():
+    """A kernel module that forgot the import would be cached against its own file only."""
+    missing = []
+    for folder in ("engine", "precompute", "assets"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            if path.name == "kernel_cache.py":
+                continue
+            text = path.read_text(encoding="utf-8")
+            first = text.find("cache=True")
+            if first < 0:
+                continue
+            install = re.search(r"^import vsprite\.kernel_cache\b", text, re.M)
+            if install is None or install.start() > first:
+                missing.append(str(path.relative_to(ROOT)))
+    assert missing == []
+
+
+def test_the_stamp_follows_every_kernel_source(tmp_path):
+    tree = tmp_path / "sim"
+    shutil.copytree(ROOT / "engine" / "sim", tree, ignore=shutil.ignore_patterns("__pycache__"))
+    before = kernel_cache.sources_stamp([tree])
+    assert kernel_cache.sources_stamp([tree]) == before
+    # An edit to a callee's file (the choice tables, called by the step) changes it ...
+    choice = tree / "_choice.py"
+    choice.write_text(choice.read_text(encoding="utf-8") + "\n# edited\n", encoding="utf-8")
+    edited = kernel_cache.sources_stamp([tree])
+    assert edited != before
+    # ... a file without kernels does not.
+    (tree / "notes.py").write_text("X = 1\n", encoding="utf-8")
+    assert kernel_cache.sources_stamp([tree]) == edited
+
+
+def test_vsprite_kernels_are_cached_under_the_package_stamp():
+    from vsprite.sim import _drivers
+
+    locator = _drivers.run_steps_serial._cache._impl.locator
+    assert type(locator).__name__.startswith("Vsprite")
+    assert locator.get_source_stamp() == kernel_cache.sources_stamp()
+    sources = kernel_cache.kernel_sources()
+    assert ROOT / "engine" / "sim" / "_step.py" in sources
+    assert ROOT / "precompute" / "graph" / "_values.py" in sources

@@ -15,7 +15,7 @@ from vsprite.errors import VspriteError
 VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 
 
-def vsprite(*args, cwd):
+def run_vsprite(*args, cwd):
     return subprocess.run([*VSPRITE, *map(str, args)], cwd=cwd, capture_output=True,
                           text=True, timeout=300)
 
@@ -52,14 +52,14 @@ def test_player_puts_each_count_in_its_own_species(blue_fish):
 
 def test_render_draws_both_species(blue_fish, tmp_path):
     out = tmp_path / "frames"
-    proc = vsprite("render", "default", blue_fish, "--count", "6", "--count", "3",
+    proc = run_vsprite("render", "default", blue_fish, "--count", "6", "--count", "3",
                    "--control", "flock", "--frames", "6", "--size", "480x270", "-o", out,
                    cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     last = np.asarray(Image.open(sorted(out.iterdir())[-1]).convert("RGB"))
     assert _blue_pixels(last) > 200              # the blue species is drawn ...
     alone = tmp_path / "alone"
-    proc = vsprite("render", "default", "--count", "6", "--control", "flock", "--frames", "6",
+    proc = run_vsprite("render", "default", "--count", "6", "--control", "flock", "--frames", "6",
                    "--size", "480x270", "-o", alone, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     last = np.asarray(Image.open(sorted(alone.iterdir())[-1]).convert("RGB"))
@@ -67,7 +67,7 @@ def test_render_draws_both_species(blue_fish, tmp_path):
 
 
 def test_more_counts_than_bundles_is_one_line(tmp_path):
-    proc = vsprite("render", "default", "--count", "2", "--count", "3", "--frames", "1",
+    proc = run_vsprite("render", "default", "--count", "2", "--count", "3", "--frames", "1",
                    "-o", tmp_path / "x.mp4", cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
@@ -77,7 +77,7 @@ def test_more_counts_than_bundles_is_one_line(tmp_path):
 
 def test_an_output_folder_holding_the_second_bundle_is_refused(blue_fish, tmp_path):
     """PNG frames replace their folder as a whole: the second bundle in it would go."""
-    proc = vsprite("render", "default", blue_fish, "--frames", "1", "-o", blue_fish.parent,
+    proc = run_vsprite("render", "default", blue_fish, "--frames", "1", "-o", blue_fish.parent,
                    cwd=tmp_path)
     assert proc.returncode == 2
     assert "BUNDLE 2" in proc.stderr

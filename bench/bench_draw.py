@@ -102,19 +102,14 @@ def _runtime(root):
     ``engine``; a later one is imported as ``vsprite`` through a link, ahead of the
     installed package."""
     import importlib
-    import re
-    import tempfile
 
     name = "vsprite"
     if root is not None:
-        init = (root / "engine" / "__init__.py").read_text(encoding="utf-8")
-        if re.search(r"^(from|import) vsprite\b|lazy_exports\(\"vsprite\"", init, re.M):
-            linked = Path(tempfile.mkdtemp(prefix="vsprite-bench-"))
-            (linked / "vsprite").symlink_to(root.resolve() / "engine")
-            sys.path.insert(0, str(linked))
-        else:
-            sys.path.insert(0, str(root))
-            name = "engine"
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from _checkout import runtime_path
+
+        folder, name = runtime_path(root)
+        sys.path.insert(0, str(folder))
     return (importlib.import_module(f"{name}.bundle"), importlib.import_module(f"{name}.render"))
 
 

@@ -36,7 +36,6 @@ import argparse
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -46,6 +45,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _checkout import runtime_path  # noqa: E402
 #: On one side of a --baseline run: the import name of the runtime being timed
 #: (``engine`` in checkouts from before the one import name, ``vsprite`` after).
 _PACKAGE_ENV = "VSPRITE_BENCH_PACKAGE"
@@ -96,19 +97,13 @@ def _baseline_checkout(rev):
 
 
 def _run_in(checkout, args, n):
-    """``bench`` of ``n`` sprites in a subprocess that imports ``engine`` from
-    ``checkout``; returns its result."""
-    env = dict(os.environ, PYTHONPATH=str(checkout), **{_PACKAGE_ENV: "engine"})
-    init = (Path(checkout) / "engine" / "__init__.py").read_text(encoding="utf-8")
-    if re.search(r"^(from|import) vsprite\b|lazy_exports\(\"vsprite\"", init, re.M):
-        # After the one import name: the checkout's engine/ folder imported as
-        # `vsprite` (ahead of the installed one), through a link in a folder of its own.
-        if Path(checkout).resolve() == ROOT:
-            env = dict(os.environ, **{_PACKAGE_ENV: "vsprite"})
-        else:
-            linked = Path(tempfile.mkdtemp(prefix="vsprite-bench-"))
-            (linked / "vsprite").symlink_to(Path(checkout).resolve() / "engine")
-            env = dict(os.environ, PYTHONPATH=str(linked), **{_PACKAGE_ENV: "vsprite"})
+    """``bench`` of ``n`` sprites in a subprocess that imports the runtime of
+    ``checkout`` (``_checkout.runtime_path``); returns its result."""
+    if Path(checkout).resolve() == ROOT:  # this checkout: the installed package
+        env = dict(os.environ, **{_PACKAGE_ENV: "vsprite"})
+    else:
+        folder, name = runtime_path(checkout)
+        env = dict(os.environ, PYTHONPATH=str(folder), **{_PACKAGE_ENV: name})
     cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--sizes", str(n),
            "--steps", str(args.steps), "--neighbours", str(args.neighbours),
            "--controller", args.controller, "--warmup", str(args.warmup),

@@ -23,7 +23,7 @@ import weakref
 
 import numpy as np
 
-from .policy import backup, policy_iteration
+from .policy import solve_table
 
 #: Gaps between table directions wider than this are split into equal parts.
 MAX_GAP_DEG = 22.5 + 1e-6
@@ -65,18 +65,12 @@ def _solve(bundle, max_gap):
     target = np.ascontiguousarray(bundle.edge_target, np.int64)
     cost = np.ascontiguousarray(bundle.edge_cost, np.float64)
     alpha = float(bundle.alpha)
-    no_node_cost = np.zeros(len(offsets) - 1)
     out_dir, out_cost, out_values = [], [], []
 
     def solve(node_cost, v):
         """The table of one direction term, started from the greedy policy of ``v``."""
-        policy_iteration(offsets, target, cost, node_cost, alpha, v, 200)
-        levels = np.empty_like(values[0])
-        levels[0] = v
-        for level in range(1, levels.shape[0]):
-            backup(offsets, target, cost, no_node_cost, alpha, levels[level - 1],
-                   levels[level])
-        return node_cost, levels
+        return node_cost, solve_table(offsets, target, cost, node_cost, alpha, v,
+                                      values.shape[1])
 
     for a in range(n_dir):
         b = (a + 1) % n_dir

@@ -64,7 +64,7 @@ from numba import njit, prange
 import vsprite.kernel_cache  # noqa: F401  (numba's cache follows every kernel source: see there)
 
 from ..errors import VspriteError
-from .policy import backup, policy_iteration
+from .policy import solve_table
 
 #: The identity modes of :class:`vsprite.sim.World` (``identity=``).
 IDENTITY_MODES = ("free", "similar", "character")
@@ -284,32 +284,12 @@ def _resolved(bundle, keep: np.ndarray, cost: np.ndarray):
     alpha = float(bundle.alpha)
     dcost = np.asarray(bundle.direction_cost, np.float64)
     old = np.asarray(bundle.value_direction, np.float64)
-    zero = np.zeros(n)
-    values = np.empty_like(old)
-    for d in range(old.shape[0]):
-        v = old[d, 0].copy()
-        _solve(new_offsets, new_target, solve_cost, dcost[d], alpha, v)
-        values[d, 0] = v
-        for level in range(1, old.shape[1]):
-            backup(new_offsets, new_target, solve_cost, zero, alpha, values[d, level - 1],
-                   values[d, level])
-    free = np.asarray(bundle.value_free, np.float64).copy()
-    _solve(new_offsets, new_target, solve_cost, zero, alpha, free)
+    values = np.stack([solve_table(new_offsets, new_target, solve_cost, dcost[d], alpha,
+                                   old[d, 0], old.shape[1]) for d in range(old.shape[0])])
+    free = solve_table(new_offsets, new_target, solve_cost, np.zeros(n), alpha,
+                       bundle.value_free, 1)[0]
     arrays = bundle.arrays()
     arrays.update(edge_offsets=new_offsets, edge_target=new_target.astype(np.int32),
                   edge_cost=new_cost, value_direction=values.astype(np.float32),
                   value_free=free.astype(np.float32))
     return Bundle(bundle.meta, arrays, None)
-
-
-def _solve(offsets, target, cost, node_cost, alpha, v):
-    """Policy iteration in place; Jacobi backups finish it if it did not settle."""
-    _, settled = policy_iteration(offsets, target, cost, node_cost, alpha, v, 200)
-    if not settled:
-        out = np.empty_like(v)
-        for _ in range(10_000):
-            backup(offsets, target, cost, node_cost, alpha, v, out)
-            if np.max(np.abs(out - v)) <= 1e-9 * (1.0 + np.max(np.abs(v))):
-                v[:] = out
-                break
-            v[:] = out

@@ -112,3 +112,29 @@ def policy_iteration(offsets, target, cost, node_cost, alpha, v, max_rounds):
         if changed == 0:
             return rounds, True
     return rounds, False
+
+
+def solve_table(offsets, target, cost, node_cost, alpha: float, v, levels: int) -> np.ndarray:
+    """One direction's table and its blend-in levels, ``(levels, N)`` float64.
+
+    Level 0 solves ``V = min_e cost[e] + node_cost[j] + alpha V[j]`` by policy
+    iteration from ``v`` (a good start makes it quick); Jacobi backups finish it on
+    the rare graph where 200 rounds did not settle. Level ``n`` is one backup of
+    level ``n - 1`` with no node cost (FORMAT.md: ``value_direction``).
+    """
+    v = np.array(v, np.float64)
+    _, settled = policy_iteration(offsets, target, cost, node_cost, alpha, v, 200)
+    if not settled:
+        out = np.empty_like(v)
+        for _ in range(10_000):
+            backup(offsets, target, cost, node_cost, alpha, v, out)
+            if np.max(np.abs(out - v)) <= 1e-9 * (1.0 + np.max(np.abs(v))):
+                v[:] = out
+                break
+            v[:] = out
+    table = np.empty((levels, len(v)))
+    table[0] = v
+    no_node_cost = np.zeros(len(v))
+    for level in range(1, levels):
+        backup(offsets, target, cost, no_node_cost, alpha, table[level - 1], table[level])
+    return table

@@ -55,7 +55,8 @@ import numpy as np
 from numba import njit, prange
 
 from ._features import TileFeatures
-from ._topk import Candidates, _offer_row, insert_ranked
+from ._pairs import sq_distance
+from ._topk import Candidates, _offer_row, insert_ranked, ranks_in
 from ._window import binomial_weights, run_bounds
 
 #: Columns of the projection (``d``). On 64 px fish tiles 32 keep ~93 % of the
@@ -275,53 +276,6 @@ def fast_transition_topk(features: TileFeatures, next_in_run: np.ndarray, k: int
 # ---------------------------------------------------------------------------
 # Kernels
 
-#: Pixel values summed per int32 partial sum: 32768 * 255^2 < 2^31.
-_INT32_RUN = 32768
-
-
-@njit(cache=True)
-def _sq_u8(x, y):
-    """Sum of squared differences of two uint8 vectors of at most ``_INT32_RUN``.
-
-    In int32 on purpose: numba widens integer products to int64 unless told,
-    and the int32 loop vectorises (about 4x faster).
-    """
-    acc = np.int32(0)
-    for p in range(x.shape[0]):
-        d = np.int32(np.int16(x[p]) - np.int16(y[p]))
-        acc = np.int32(acc + np.int32(d * d))
-    return acc
-
-
-@njit(cache=True)
-def _sq_distance(flat, channels, weights, pixels, extras, a, b):
-    """``255^2 D[a, b]^2``, from integer sums of squared differences (as ``_pair_sq``)."""
-    x = flat[a]
-    y = flat[b]
-    width = x.shape[0]
-    w0 = weights[0]
-    total_int = 0
-    for p0 in range(0, width, _INT32_RUN):
-        total_int += np.int64(_sq_u8(x[p0:p0 + _INT32_RUN], y[p0:p0 + _INT32_RUN]))
-    total = w0 * float(total_int)
-    for c in range(1, channels):
-        if weights[c] != w0:
-            acc_c = 0
-            for p in range(c, width, channels):
-                d = np.int64(x[p]) - np.int64(y[p])
-                acc_c += d * d
-            total += (weights[c] - w0) * float(acc_c)
-    total = max(total, 0.0) / pixels
-    n_extra = extras.shape[1]
-    if n_extra:
-        e2 = 0.0
-        for e in range(n_extra):
-            d = extras[a, e] - extras[b, e]
-            e2 += d * d
-        total += e2 * (255.0 * 255.0)
-    return total
-
-
 @njit(cache=True)
 def _lb_distance(z, a, b):
     acc = 0.0
@@ -374,7 +328,7 @@ def _cached_distance(s, q, keys, vals, slot_row, counter, flat, channels, weight
             break
         h = (h + 1) & (size - 1)
     counter[0] += 1
-    value = np.sqrt(_sq_distance(flat, channels, weights, pixels, extras, s, q)) / 255.0
+    value = np.sqrt(sq_distance(flat, channels, weights, pixels, extras, s, q)) / 255.0
     if keys[slot, h] < 0:
         keys[slot, h] = q
         vals[slot, h] = value
@@ -451,7 +405,6 @@ def _rerank_rows(flat, channels, weights, pixels, extras, z, lb_target, r0, star
             o = 0
             while True:
                 worst_c = best_c[r, k - 1]
-                worst_t = best_t[r, k - 1]
                 if o < size:
                     p = order[o]
                     o += 1
@@ -478,7 +431,7 @@ def _rerank_rows(flat, channels, weights, pixels, extras, z, lb_target, r0, star
                     break
                 if not np.isfinite(c):
                     continue
-                if c > worst_c or (c == worst_c and worst_t >= 0 and j >= worst_t):
+                if not ranks_in(best_c, best_t, r, k, c, j):
                     continue
                 lo = max(j - local, start[j])
                 hi = min(j + local + 1, end[j])

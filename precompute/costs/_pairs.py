@@ -73,37 +73,62 @@ def successor_distances(images) -> np.ndarray:
     return pair_distances(images, i, i + 1)
 
 
-@njit(cache=True, parallel=True)
-def _pair_sq(flat, channels, weights, pixels, extras, a, b, out):
-    """``out[k] = 255^2 D[a_k, b_k]^2``, from exact integer sums of squared differences.
+#: Pixel values summed per int32 partial sum: 32768 * 255^2 < 2^31.
+_INT32_RUN = 32768
+
+
+@njit(cache=True)
+def _sq_u8(x, y):
+    """Sum of squared differences of two uint8 vectors of at most ``_INT32_RUN``.
+
+    In int32 on purpose: numba widens integer products to int64 unless told,
+    and the int32 loop vectorises (about 4x faster).
+    """
+    acc = np.int32(0)
+    for p in range(x.shape[0]):
+        d = np.int32(np.int16(x[p]) - np.int16(y[p]))
+        acc = np.int32(acc + np.int32(d * d))
+    return acc
+
+
+@njit(cache=True)
+def sq_distance(flat, channels, weights, pixels, extras, a, b):
+    """``255^2 D[a, b]^2``, from exact integer sums of squared differences.
 
     One contiguous pass sums all channels (weighted by ``weights[0]``); only a
     channel with another weight (e.g. alpha) gets a second, strided sum for the
     difference. Equal weights (frames, default sprites) need the one pass.
     """
-    width = flat.shape[1]
-    n_extra = extras.shape[1]
+    x = flat[a]
+    y = flat[b]
+    width = x.shape[0]
     w0 = weights[0]
+    total_int = 0
+    for p0 in range(0, width, _INT32_RUN):
+        total_int += np.int64(_sq_u8(x[p0:p0 + _INT32_RUN], y[p0:p0 + _INT32_RUN]))
+    total = w0 * float(total_int)
+    for c in range(1, channels):
+        if weights[c] != w0:
+            acc_c = 0
+            for p in range(c, width, channels):
+                d = np.int64(x[p]) - np.int64(y[p])
+                acc_c += d * d
+            total += (weights[c] - w0) * float(acc_c)
+    total = max(total, 0.0) / pixels
+    n_extra = extras.shape[1]
+    if n_extra:
+        e2 = 0.0
+        for e in range(n_extra):
+            d = extras[a, e] - extras[b, e]
+            e2 += d * d
+        total += e2 * (255.0 * 255.0)
+    return total
+
+
+@njit(cache=True, parallel=True)
+def _pair_sq(flat, channels, weights, pixels, extras, a, b, out):
+    """``out[k] = 255^2 D[a_k, b_k]^2`` (:func:`sq_distance`) for every pair ``k``."""
     for k in prange(a.shape[0]):
-        x = flat[a[k]]
-        y = flat[b[k]]
-        acc = 0
-        for p in range(width):
-            d = np.int64(x[p]) - np.int64(y[p])
-            acc += d * d
-        total = w0 * float(acc)
-        for c in range(1, channels):
-            if weights[c] != w0:
-                acc_c = 0
-                for p in range(c, width, channels):
-                    d = np.int64(x[p]) - np.int64(y[p])
-                    acc_c += d * d
-                total += (weights[c] - w0) * float(acc_c)
-        total = max(total, 0.0) / pixels
-        if n_extra:
-            e2 = 0.0
-            for e in range(n_extra):
-                d = extras[a[k], e] - extras[b[k], e]
-                e2 += d * d
-            total += e2 * (255.0 * 255.0)
-        out[k] = total
+        out[k] = sq_distance(flat, channels, weights, pixels, extras, a[k], b[k])
+
+

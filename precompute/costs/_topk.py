@@ -259,6 +259,15 @@ def _gram_to_distance(gram, norm_r, norm_c, r0, c0):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def ranks_in(best_c, best_t, row, k, c, j):
+    """Whether target ``j`` at cost ``c`` would enter row ``row``'s ``k`` best (the
+    order of :func:`insert_ranked`: cost, then the lower target)."""
+    worst_c = best_c[row, k - 1]
+    worst_t = best_t[row, k - 1]
+    return not (c > worst_c or (c == worst_c and worst_t >= 0 and j >= worst_t))
+
+
+@njit(cache=True, nogil=True, inline="always")
 def insert_ranked(best_c, best_t, row, k, c, j):
     """Put target ``j`` at cost ``c`` into row ``row`` of the ``k`` best, which stay
     sorted by cost, then by target (a tie goes to the lower index; -1 is empty)."""
@@ -290,9 +299,7 @@ def _offer_row(i, buf, a, tgt_lo, tgt_hi, start, end, local, best_t, best_c, row
         c = buf[j - a]
         if j == i or not np.isfinite(c) or back_lo <= j < i:
             continue
-        worst_c = best_c[i_row, k - 1]
-        worst_t = best_t[i_row, k - 1]
-        if c > worst_c or (c == worst_c and worst_t >= 0 and j >= worst_t):
+        if not ranks_in(best_c, best_t, i_row, k, c, j):
             continue
         lo = max(j - local, start[j])
         hi = min(j + local + 1, end[j])

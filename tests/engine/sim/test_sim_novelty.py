@@ -145,3 +145,28 @@ def test_a_stall_beyond_the_cap_is_counted_and_a_lasting_one_warns(bundle):
         warnings.simplefilter("error")
         world.advance(10.0)
     assert world.steps == 5 * world.max_catch_up
+
+
+def test_the_memory_samples_a_short_cycle_at_many_of_its_tiles(tmp_path):
+    """A walk forced round a cycle of 10 tiles: the novelty memory must hold several
+    of its tiles, or the penalty falls on one edge of the cycle only. (With a whole
+    stride of 10 steps, every remembered tile was the same one.)"""
+    from sim_bundles import bundle_arrays
+
+    from vsprite.bundle import save_bundle
+
+    meta, arrays = bundle_arrays()
+    n = len(arrays["velocity"])
+    # Tiles 0..9 form the cycle; every other tile leads into it.
+    target = np.where(np.arange(n) < 10, (np.arange(n) + 1) % 10, 0)
+    arrays["edge_offsets"] = np.arange(n + 1, dtype=np.int64)
+    arrays["edge_target"] = target.astype(np.int32)
+    arrays["edge_cost"] = np.ones(n, np.float32)
+    save_bundle(tmp_path / "ring.vsb", meta, arrays)
+    world = World(load_bundle(tmp_path / "ring.vsb"), bounds=WIDE, wall_margin=0.0)
+    world.add(1, position=np.zeros((1, 3)), controller="scripted", sprite=0)
+    world.set_goal(None, [0.0])
+    world.step(10 * len(world._memory.recent[0]))
+    remembered = world._memory.recent[0]
+    assert (remembered >= 0).all()
+    assert len(np.unique(remembered)) >= 4

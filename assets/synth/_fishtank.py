@@ -16,10 +16,13 @@ phase. Depth ``Z`` drifts between ``Z_NEAR`` and ``Z_FAR`` (apparent size change
 by ``Z_FAR / Z_NEAR = 1.8``), independently of the heading.
 
 The heading follows a schedule: every 1 to 2.5 s the fish turns (smoothly, at
-most 5 degrees per frame) to the compass direction it has used least so far
-among those it can follow for 1.5 s without reaching a wall, so all eight
-directions get about equal time, many times over, and the fish stay mostly
-inside the frame. Speed varies between 0.4 and 1.1 body lengths per second.
+most 5 degrees per frame) to the direction it has used least so far among
+those it can follow for 1.5 s without reaching a wall, so every direction gets
+about equal time, many times over, and the fish stay mostly inside the frame.
+The directions are ``headings`` equal parts of the circle from east: the 8
+compass directions by default; 16 adds the half-way ones (the footage of the
+default fish, so that it is filmed holding, and can be steered along, the
+half-way goals too). Speed varies between 0.4 and 1.1 body lengths per second.
 
 Everything is deterministic for a seed. Motion is simulated per frame from one
 generator, and the sensor noise of frame ``t`` comes from its own generator
@@ -96,8 +99,12 @@ def _wrap(angle):
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
-def simulate_paths(frames: int, fish: int, camera: Camera, seed: int, fps: float) -> FishPaths:
-    """Simulate ``fish`` fish for ``frames`` frames (see the module docstring)."""
+def simulate_paths(frames: int, fish: int, camera: Camera, seed: int, fps: float,
+                   headings: int = 8) -> FishPaths:
+    """Simulate ``fish`` fish for ``frames`` frames, swimming along ``headings``
+    directions (see the module docstring)."""
+    directions = np.arange(headings) * (2 * np.pi / headings)
+    sector_width = 2 * np.pi / headings
     rng = np.random.default_rng([seed, 0x715])
     F, K = frames, fish
     out = dict(position=np.zeros((F, K, 3)), heading=np.zeros((F, K)), speed=np.zeros((F, K)),
@@ -133,22 +140,22 @@ def simulate_paths(frames: int, fish: int, camera: Camera, seed: int, fps: float
     z_vel = np.zeros(K)
     next_turn = np.zeros(K, dtype=np.int64)
     next_depth = np.zeros(K, dtype=np.int64)
-    usage = np.zeros((K, 8))
+    usage = np.zeros((K, headings))
     avoid_until = np.zeros(K, dtype=np.int64)
 
     def choose(k, exclude=None):
-        """The least used compass direction the fish can swim in for ~1.5 s."""
+        """The least used direction the fish can swim in for ~1.5 s."""
         lps = length[k] / fps
         best, best_score = None, np.inf
-        for d in range(8):
-            step = np.array([math.cos(COMPASS[d]), math.sin(COMPASS[d]), 0.0])
+        for d in range(headings):
+            step = np.array([math.cos(directions[d]), math.sin(directions[d]), 0.0])
             ok = all(inside(k, pos[k] + n * max(target_speed[k], 0.5) * lps * step)
                      for n in (15, 30, 45))
             if not ok or d == exclude:
                 continue
             score = usage[k, d] + rng.uniform(0, 40)
             if score < best_score:
-                best, best_score = COMPASS[d], score
+                best, best_score = directions[d], score
         if best is None:  # cornered: head for the middle of the tank
             best = math.atan2(-pos[k, 1], -pos[k, 0])
         return best
@@ -160,7 +167,7 @@ def simulate_paths(frames: int, fish: int, camera: Camera, seed: int, fps: float
             lps = length[k] / fps  # one body length per second, in metres per frame
             if t >= next_turn[k]:
                 target_speed[k] = rng.uniform(0.4, 1.1)
-                chosen = choose(k, exclude=int(np.round(heading[k] / (np.pi / 4))) % 8)
+                chosen = choose(k, exclude=int(np.round(heading[k] / sector_width)) % headings)
                 target_heading[k] = chosen + math.radians(rng.uniform(-6, 6))
                 next_turn[k] = t + int(rng.integers(int(1.0 * fps), int(2.5 * fps)))
             # Wall ahead: turn to the least used direction that leads inwards.
@@ -170,7 +177,7 @@ def simulate_paths(frames: int, fish: int, camera: Camera, seed: int, fps: float
                 target_heading[k] = choose(k)
                 avoid_until[k] = t + int(0.5 * fps)
                 next_turn[k] = max(next_turn[k], t + int(1.5 * fps))
-            sector = int(np.round(heading[k] / (np.pi / 4))) % 8
+            sector = int(np.round(heading[k] / sector_width)) % headings
             usage[k, sector] += 1
             # Smooth turn and speed change.
             dh = _wrap(target_heading[k] - heading[k])
@@ -347,14 +354,19 @@ class FishtankScene:
         Frame rate.
     noise : float
         Standard deviation of the sensor noise, 0..255 levels per channel.
+    headings : int
+        How many directions the fish swim along (equal parts of the circle from
+        east): 8, the compass, by default; 16 adds the half-way ones.
     """
 
     def __init__(self, frames: int, seed: int = 0, fish: int = 1, size=(480, 360),
-                 fps: float = 30.0, noise: float = 2.0):
+                 fps: float = 30.0, noise: float = 2.0, headings: int = 8):
         if frames < 1:
             raise ValueError("frames must be >= 1")
         if fish < 1:
             raise ValueError("fish must be >= 1")
+        if headings < 4:
+            raise ValueError("headings must be >= 4")
         self.frames = int(frames)
         self.seed = int(seed)
         self.fish = int(fish)
@@ -363,7 +375,9 @@ class FishtankScene:
         self.noise = float(noise)
         self.camera = Camera(self.width, self.height, focal=1.0 * self.width)
         self.background = make_background(self.width, self.height, self.seed)
-        self.paths = simulate_paths(self.frames, self.fish, self.camera, self.seed, self.fps)
+        self.headings = int(headings)
+        self.paths = simulate_paths(self.frames, self.fish, self.camera, self.seed, self.fps,
+                                    headings=self.headings)
         self._yy, self._xx = np.mgrid[0:self.height, 0:self.width].astype(np.float32)
 
     def render(self, t: int) -> tuple[np.ndarray, FrameTruth]:

@@ -50,12 +50,16 @@ def _fishtank_arguments(p) -> None:
     p.add_argument("--size", type=footage_size, default=(480, 360), metavar="WxH",
                    help="frame size (default 480x360)")
     p.add_argument("--fps", type=output_fps, default=30.0, help="frame rate (default 30)")
+    p.add_argument("--headings", type=bounded(4, 72, integer=True), default=8,
+                   help="how many directions the fish swim along, equal parts of the circle "
+                        "(default 8, the compass; 16 adds the half-way ones, as in the "
+                        "default fish)")
 
 
 SCENES = {
     "fishtank": Scene(
         name="fishtank",
-        help="fish swimming in a tank in all 8 directions at varying depth "
+        help="fish swimming in a tank in all directions at varying depth "
              "(video + .truth.npz with masks, centroids, depths, velocities)",
         add_arguments=_fishtank_arguments,
         write="vsprite.assets.synth._write:write_fishtank_from_args",

@@ -8,14 +8,15 @@ from ._truth import FishtankTruth, truth_path_for
 
 
 def write_fishtank(path, frames: int = 1800, seed: int = 1, fish: int = 1, size=(480, 360),
-                   fps: float = 30.0, progress: bool = False, quality: int = 14):
+                   fps: float = 30.0, progress: bool = False, quality: int = 14,
+                   headings: int = 8):
     """Render the fish tank to ``path`` (mp4, gif or a PNG folder) and its truth.
 
     Parameters
     ----------
     path : path-like
         Output video; the truth goes to :func:`truth_path_for` ``(path)``.
-    frames, seed, fish, size, fps
+    frames, seed, fish, size, fps, headings
         See :class:`FishtankScene`.
     progress : bool
         Show a progress bar (hidden when not on a terminal).
@@ -35,7 +36,7 @@ def write_fishtank(path, frames: int = 1800, seed: int = 1, fish: int = 1, size=
 
     truth_path = truth_path_for(path)
     check_output_path(truth_path)
-    scene = FishtankScene(frames, seed=seed, fish=fish, size=size, fps=fps)
+    scene = FishtankScene(frames, seed=seed, fish=fish, size=size, fps=fps, headings=headings)
     truth = FishtankTruth.from_scene(scene)
     with open_video_writer(path, fps=fps, quality=quality) as writer:
         for t in tqdm(range(frames), desc="rendering", unit="frame",
@@ -49,5 +50,6 @@ def write_fishtank(path, frames: int = 1800, seed: int = 1, fish: int = 1, size=
 
 def write_fishtank_from_args(args):
     video, truth = write_fishtank(args.output, frames=args.frames, seed=args.seed,
-                                  fish=args.fish, size=args.size, fps=args.fps, progress=True)
+                                  fish=args.fish, size=args.size, fps=args.fps, progress=True,
+                                  headings=args.headings)
     return video, truth

@@ -184,8 +184,13 @@ Grid = namedtuple("Grid", ["cell_start", "cell_of", "items", "snapshot", "snapsh
 #: the novelty penalty reads.
 #: ``streak[k]`` counts the revisits of remembered tiles since the walk last
 #: turned away from one: the penalty is ``P_NOVELTY * (1 + streak)``, so a cycle
-#: whose every way out is dear still breaks, at its cheapest way out, within a
-#: few rounds.
+#: whose every way out is dear still breaks, at its cheapest way out, after about
+#: as many rounds as that way out costs penalties. One that costs tens of sigma
+#: holds for longer than a report window: on vtest.avi's first 300 frames, 2% of
+#: the walks at 45 degrees loop 6 frames of one walker, whose only way on turns
+#: him back (34 sigma of future cost). Doubling the penalty each round broke that
+#: loop but cost heading everywhere (worst held goal 4.8 -> 6.8 degrees on the
+#: whole clip), so the growth stays linear.
 Memory = namedtuple("Memory", ["came_from", "cost", "recent", "streak", "seen_bits"])
 
 

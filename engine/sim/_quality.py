@@ -9,7 +9,10 @@ read from the bundle's runs:
   whose last ``window`` steps replay an exact cycle (some period ``p`` with
   ``sprite[t] == sprite[t + p]`` all through the window, ``p <= window / 2``);
 - **heading error**: per goal direction, the median angle between the goal and
-  the step's displacement;
+  the step's displacement; and whether the footage itself *holds* that heading
+  (:func:`footage_coverage`): a creature filmed only while passing through a
+  heading, mid-turn, cannot be played holding it without replaying those few
+  frames, so the report marks such goals and the targets apply where it holds;
 - **turn latency**: steps from a goal change of 90 or 180 degrees until the
   displacement heads within 20 degrees of the new goal (median), against the
   footage's quick turns (see :func:`footage_turn_steps`);
@@ -43,6 +46,18 @@ from ._identity import IDENTITY_MODES, identity_graph, identity_switches
 GOALS_DEG = tuple(22.5 * k for k in range(16))
 POP_DEG = 30.0          # a heading change above this in one step is a pop
 TURN_TOLERANCE_DEG = 20.0
+#: The footage holds a goal heading when it shows the creature heading within
+#: ``HOLD_DEG`` of it, in stretches of a run (consecutive moving frames) of at
+#: least ``HOLD_SECONDS`` and ``HOLD_FRAMES`` frames, for at least two such
+#: stretches' length in all: one short stretch cannot be played for long without
+#: replaying it. Measured over 160 goals of 10 bundles (fish tanks of 8 and 16
+#: headings, vtest.avi, a synthetic crowd), each of the 112 goals it holds was
+#: steered to within 5 degrees; of those that miss, the closest to a hold had one
+#: stretch of 9 frames (vtest.avi at 247.5 degrees: 13.5 degrees off). The fish
+#: of 8 compass headings passes its half-way goals in at most 6 frames.
+HOLD_DEG = 5.0
+HOLD_SECONDS = 0.25
+HOLD_FRAMES = 5
 
 
 @dataclass
@@ -59,6 +74,9 @@ class QualityReport:
     heading_error_compass_deg: float        # median over the compass goals
     heading_error_halfway_deg: float        # median over the half-way goals
     heading_swing_deg: float                # median per-goal 90%-10% spread of the error
+    footage_hold_s: list[float]             # per goal: seconds of footage holding it
+    goal_held: list[bool]                   # per goal: the footage holds it (HOLD_*)
+    heading_error_held_max_deg: float | None  # the worst goal the footage holds
     turn_steps: dict[str, float]            # "90", "180": median played latency
     footage_turn_steps: dict[str, float | None]
     jitter_deg: float                       # mean |heading change| per step, played
@@ -127,6 +145,29 @@ def footage_motion(bundle) -> dict:
     if change.size == 0:
         return {"jitter_deg": float("nan"), "pops": float("nan")}
     return {"jitter_deg": float(change.mean()), "pops": float((change > POP_DEG).mean())}
+
+
+def footage_coverage(bundle, goals_deg=GOALS_DEG) -> tuple[list[float], list[bool]]:
+    """Per goal direction, the footage's seconds of holding it (consecutive moving
+    frames of one run heading within ``HOLD_DEG``, counted in stretches of at
+    least ``HOLD_SECONDS`` and ``HOLD_FRAMES``), and whether that is a hold: two
+    such stretches' length or more."""
+    vel = np.asarray(bundle.velocity, np.float64)
+    run = np.asarray(bundle.run)
+    moving = _moving(vel, _speed_floor(bundle))
+    heading = _angle_deg(vel)
+    fps = float(bundle.fps)
+    same_run = np.r_[False, run[1:] == run[:-1]]
+    shortest = max(HOLD_FRAMES, int(math.ceil(HOLD_SECONDS * fps - 1e-9)))
+    held_s, held = [], []
+    for goal in goals_deg:
+        near = moving & (np.abs(_wrap_deg(heading - goal)) <= HOLD_DEG)
+        starts = near & ~(same_run & np.r_[False, near[:-1]])
+        lengths = np.bincount(np.cumsum(starts)[near]) if near.any() else np.zeros(1, np.int64)
+        in_holds = int(lengths[lengths >= shortest].sum())
+        held_s.append(in_holds / fps)
+        held.append(in_holds >= 2 * shortest)
+    return held_s, held
 
 
 def _speed_floor(bundle) -> float:
@@ -300,6 +341,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
         e = err[:, cols][moving[:, cols]]
         per_goal_err.append(float(np.median(e)) if e.size else 180.0)
         swing.append(float(np.percentile(e, 90) - np.percentile(e, 10)) if e.size else 180.0)
+    hold_s, held = footage_coverage(bundle)
+    held_err = [e for e, h in zip(per_goal_err, held) if h]
     change = np.abs(_wrap_deg(_angle_deg(moved[1:]) - _angle_deg(moved[:-1])))
     both = moving[1:] & moving[:-1]
     change = change[both]
@@ -327,6 +370,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
         heading_error_compass_deg=float(np.median(per_goal_err[0::2])),
         heading_error_halfway_deg=float(np.median(per_goal_err[1::2])),
         heading_swing_deg=float(np.median(swing)),
+        footage_hold_s=[round(h, 3) for h in hold_s], goal_held=held,
+        heading_error_held_max_deg=float(max(held_err)) if held_err else None,
         turn_steps={str(a): _turn_latency(bundle, seed, settings, a) for a in (90, 180)},
         footage_turn_steps={str(a): footage_turn_steps(bundle, a) for a in (90, 180)},
         jitter_deg=float(change.mean()) if change.size else float("nan"),
@@ -350,7 +395,8 @@ def format_report(report: QualityReport) -> str:
         return f" ({a / b:.2f}x)" if b and b == b and b > 0 else ""
 
     foot90, foot180 = r.footage_turn_steps["90"], r.footage_turn_steps["180"]
-    errs = " ".join(f"{g:g}:{e:.1f}" for g, e in zip(r.goals_deg, r.heading_error_deg))
+    errs = " ".join(f"{g:g}:{e:.1f}" + ("" if h else "*")
+                    for g, e, h in zip(r.goals_deg, r.heading_error_deg, r.goal_held))
     lines = [
         f"quality      {r.sprites} sprites at {r.fps:g} fps, temperature {r.temperature:g}"
         + (f", novelty {r.novelty:g}" if r.novelty is not None else ""),
@@ -361,6 +407,7 @@ def format_report(report: QualityReport) -> str:
         f"  heading      median error {r.heading_error_compass_deg:.1f} deg at compass goals, "
         f"{r.heading_error_halfway_deg:.1f} deg half-way; swing {r.heading_swing_deg:.1f} deg",
         f"               per goal (deg:err) {errs}",
+        _coverage_line(r),
         f"  turns        90 deg in {r.turn_steps['90']:g} steps"
         + (f" (footage {foot90:g}{ratio(r.turn_steps['90'], foot90)})" if foot90 else "")
         + f", 180 deg in {r.turn_steps['180']:g}"
@@ -374,6 +421,19 @@ def format_report(report: QualityReport) -> str:
         _identity_line(r),
     ]
     return "\n".join(lines)
+
+
+def _coverage_line(r: QualityReport) -> str:
+    n_held = sum(r.goal_held)
+    worst = (f"; worst held goal {r.heading_error_held_max_deg:.1f} deg"
+             if r.heading_error_held_max_deg is not None else "")
+    line = (f"               the footage holds {n_held} of {len(r.goals_deg)} goal headings "
+            f"(within {HOLD_DEG:g} deg, twice for {HOLD_SECONDS:g} s or more){worst}")
+    if n_held < len(r.goals_deg):
+        line += ("\n               * not held: the footage only passes these headings, or holds them "
+                 "once (film it swimming them; steered there, it alternates between the nearest "
+                 "held ones)")
+    return line
 
 
 def _identity_line(r: QualityReport) -> str:

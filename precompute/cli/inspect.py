@@ -26,7 +26,8 @@ def register(subparsers):
                    help="(bundle, texture) write PNG diagnostics into DIR")
     p.add_argument("--quality", action="store_true",
                    help="(bundle) measure the steering: repetition, heading error at 16 "
-                        "goals, turn latency, jitter, pointer reach (a few seconds)")
+                        "goals (and which of them the footage holds), turn latency, "
+                        "jitter, pointer reach (a few seconds)")
     p.set_defaults(func=run)
 
 

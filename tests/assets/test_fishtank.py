@@ -40,6 +40,26 @@ def test_all_eight_directions_many_times(default_paths):
         assert stretches.sum() >= 2, f"direction {theta} never held for long"
 
 
+def test_sixteen_headings_are_each_held(default_paths):
+    """The default fish's footage (assets/build_fish_bundle.sh): 16 headings, the
+    half-way ones held as long as the compass ones; the 8-heading footage only
+    passes the half-way ones while turning."""
+    def longest_holds(paths):
+        heading = np.degrees(paths.heading[:, 0])
+        out = []
+        for theta in np.arange(16) * 22.5:
+            near = np.abs((heading - theta + 180) % 360 - 180) < 5
+            edges = np.flatnonzero(np.diff(np.r_[0, near.astype(int), 0])).reshape(-1, 2)
+            out.append(int((edges[:, 1] - edges[:, 0]).max()) if len(edges) else 0)
+        return np.array(out)
+
+    sixteen = simulate_paths(2250, 1, Camera(480, 360, 480.0), seed=1, fps=30.0, headings=16)
+    assert (longest_holds(sixteen) >= 15).all()
+    assert (longest_holds(default_paths)[1::2] <= 8).all()
+    turn = np.degrees(np.abs(np.angle(np.exp(1j * np.diff(sixteen.heading[:, 0])))))
+    assert turn.max() <= 5.0 + 1e-6
+
+
 def test_depth_and_speed_vary(default_paths):
     z = default_paths.position[:, 0, 2]
     assert 1.5 <= z.max() / z.min() <= 2.0

@@ -13,7 +13,8 @@ from sim_bundles import make_bundle
 
 from vsprite.bundle import default_bundle_path
 from vsprite.sim import format_quality, measure_quality
-from vsprite.sim._quality import (TURN_TOLERANCE_DEG, _first_turns, footage_turn_steps,
+from vsprite.sim._quality import (GOALS_DEG, HOLD_FRAMES, HOLD_SECONDS, TURN_TOLERANCE_DEG,
+                                 _first_turns, footage_coverage, footage_turn_steps,
                                  pointer_points)
 
 
@@ -74,18 +75,62 @@ def test_inspect_quality_json_on_the_default_fish():
                          capture_output=True, text=True, timeout=300, check=True).stdout
     q = json.loads(out)["quality"]
     assert q["cycle_share"] == 0.0
-    assert q["heading_error_compass_deg"] <= 5.0
-    # Half-way goals: measured 5.8 deg (7.2 before the gained tables); the
-    # footage holds 2-5x fewer sprites heading half-way (292.5 deg: 20 within
-    # +-5.6 deg, against 105 at 270), so not every half-way goal reaches 5.
-    assert q["heading_error_halfway_deg"] <= 6.5
-    assert q["heading_swing_deg"] <= 9.0                      # no zig-zag (was 9.3)
+    # The default fish is filmed swimming 16 headings (assets/build_fish_bundle.sh),
+    # so the footage holds every goal and every goal is held to 5 degrees
+    # (measured 0.8-2.8 deg, the worst at 247.5 over world seeds 0-3; the fish of
+    # 8 compass headings measured 4.2-12.6 deg at the half-way goals it only passes).
+    assert all(q["goal_held"]), q["footage_hold_s"]
+    assert max(q["heading_error_deg"]) <= 5.0, q["heading_error_deg"]
+    assert q["heading_error_held_max_deg"] == pytest.approx(max(q["heading_error_deg"]), abs=0.01)
+    assert q["heading_error_halfway_deg"] <= q["heading_error_compass_deg"] + 1.0
+    assert q["heading_swing_deg"] <= 6.0                      # no zig-zag (was 9.3, then 7.0)
     assert q["pointer_points"] == 20 and q["pointer_reach"] == 1.0
     for turn in ("90", "180"):
         assert q["turn_steps"][turn] <= 1.5 * q["footage_turn_steps"][turn]
     assert q["jitter_deg"] <= 1.2 * q["footage_jitter_deg"]
     assert q["pops"] <= 1.2 * q["footage_pops"] + 1e-3
     assert q["identity_switches"] is None  # one creature
+
+
+@pytest.mark.parametrize("n_runs", [8, 16])
+def test_footage_holds_the_headings_its_runs_swim(tmp_path, n_runs):
+    """Runs of 40 frames at 25 fps, each at one heading (k * 360 / n_runs, within
+    3 degrees): the footage holds exactly those goals, for the whole run."""
+    bundle = make_bundle(tmp_path / "steady.vsb", n_runs=n_runs, run_length=40, turn=0.0,
+                         jumps=4)
+    hold_s, held = footage_coverage(bundle)
+    swum = [round(g / (360 / n_runs), 6) == round(g / (360 / n_runs)) for g in GOALS_DEG]
+    assert held == swum
+    np.testing.assert_allclose(np.array(hold_s)[swum], 40 / 25.0)
+    assert (np.array(hold_s)[~np.array(swum)] == 0).all()
+
+
+def test_a_heading_passed_mid_turn_is_not_held(tmp_path):
+    """Runs turning 4 degrees a frame pass each goal in at most 3 frames within
+    5 degrees: shorter than a stretch that counts, however long the runs."""
+    bundle = make_bundle(tmp_path / "turning.vsb", n_runs=8, run_length=60, turn=0.0, jumps=4)
+    # Make every run turn at exactly 4 degrees a frame (the velocity is the truth the
+    # report reads; the tables do not matter to the footage's coverage).
+    t = np.tile(np.arange(60), 8)
+    heading = np.radians(45.0 * bundle.run + 4.0 * t)
+    speed = np.linalg.norm(bundle.velocity, axis=1)
+    bundle.velocity[:] = np.stack([np.cos(heading), np.sin(heading)], 1) * speed[:, None]
+    hold_s, held = footage_coverage(bundle)
+    assert not any(held)
+    assert max(hold_s) == 0.0
+
+
+def test_a_heading_held_once_is_not_held(tmp_path):
+    """One run of 10 frames (0.4 s at 25 fps) per compass heading: each is a
+    stretch long enough to count, but one stretch cannot be played for long
+    without replaying it, so the footage holds no goal."""
+    bundle = make_bundle(tmp_path / "once.vsb", n_runs=8, run_length=10, turn=0.0, jumps=4,
+                         idle_runs=0)
+    shortest = max(HOLD_FRAMES, math.ceil(HOLD_SECONDS * bundle.fps))
+    assert shortest <= 10 < 2 * shortest
+    hold_s, held = footage_coverage(bundle)
+    assert not any(held)
+    np.testing.assert_allclose(np.array(hold_s)[0::2], 10 / 25.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -8,6 +8,12 @@ read from the bundle's runs:
 - **repetition**: the share of sprites, each held on one of 16 goal directions,
   whose last ``window`` steps replay an exact cycle (some period ``p`` with
   ``sprite[t] == sprite[t + p]`` all through the window, ``p <= window / 2``);
+  and, stricter, the share of steps that are part of a short clip played
+  ``REPLAY_COPIES`` times in a row (:func:`replays`), which a loop that plays
+  a while and then breaks shows and the first figure does not, with the clips'
+  median period (11 steps on the default fish, about one tail beat; 8 on
+  vtest.avi, about one stride): the walk plays one cycle of the creature's own
+  periodic motion again;
 - **heading error**: per goal direction, the median angle between the goal and
   the step's displacement; and whether the footage itself *holds* that heading
   (:func:`footage_coverage`): a creature filmed only while passing through a
@@ -46,6 +52,10 @@ from ._identity import IDENTITY_MODES, identity_graph, identity_switches
 GOALS_DEG = tuple(22.5 * k for k in range(16))
 POP_DEG = 30.0          # a heading change above this in one step is a pop
 TURN_TOLERANCE_DEG = 20.0
+#: A replay: the same clip of at most ``REPLAY_MAX_STEPS`` tiles played
+#: ``REPLAY_COPIES`` times in a row (the footage itself never replays a frame).
+REPLAY_COPIES = 3
+REPLAY_MAX_STEPS = 40
 #: The footage holds a goal heading when it shows the creature heading within
 #: ``HOLD_DEG`` of it, in stretches of a run (consecutive moving frames) of at
 #: least ``HOLD_SECONDS`` and ``HOLD_FRAMES`` frames, for at least two such
@@ -69,6 +79,8 @@ class QualityReport:
     window: int
     cycle_share: float                      # share of sprites replaying an exact cycle
     cycle_periods: list[int]                # the periods found (one per cycling sprite)
+    replay_share: float                     # share of steps inside a replayed clip
+    replay_period: float | None             # median period of the replayed clips, steps
     goals_deg: list[float]
     heading_error_deg: list[float]          # median per goal
     heading_error_compass_deg: float        # median over the compass goals
@@ -106,6 +118,27 @@ def _angle_deg(vec: np.ndarray) -> np.ndarray:
 
 def _wrap_deg(angle):
     return (np.asarray(angle) + 180.0) % 360.0 - 180.0
+
+
+def replays(sequence: np.ndarray, max_steps: int = REPLAY_MAX_STEPS,
+            copies: int = REPLAY_COPIES) -> tuple[float, list[int]]:
+    """The share of ``sequence`` that lies inside a clip of ``p <= max_steps``
+    entries played ``copies`` times in a row (``sequence[t:t + copies * p]``
+    with period ``p``), and the period of each such stretch (the shortest)."""
+    seq = np.asarray(sequence)
+    n = len(seq)
+    inside = np.zeros(n, bool)
+    periods = []
+    for p in range(1, min(max_steps, n // copies) + 1):
+        # same[t]: seq[t] == seq[t + p]; a run of (copies - 1) * p of them in a
+        # row is `copies` copies of the clip that starts there.
+        same = np.r_[0, (seq[p:] == seq[:-p]).astype(np.int8), 0]
+        edges = np.flatnonzero(np.diff(same)).reshape(-1, 2)
+        for a, b in edges[edges[:, 1] - edges[:, 0] >= (copies - 1) * p]:
+            if not inside[a:b + p].all():
+                periods.append(p)
+            inside[a:b + p] = True
+    return (float(inside.mean()) if n else 0.0), periods
 
 
 def exact_period(sequence: np.ndarray, max_period: int | None = None) -> int:
@@ -331,6 +364,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
     goal, shown, moved, cost, jump, came = _steer_run(bundle, seed, settings, goals, per_goal,
                                                       warmup, window)
     periods = [exact_period(shown[:, k]) for k in range(shown.shape[1])]
+    replayed = [replays(shown[:, k]) for k in range(shown.shape[1])]
+    replay_periods = [p for _, found in replayed for p in found]
     cycling = [p for p in periods if p]
     floor = _speed_floor(bundle)
     moving = _moving(moved, floor)
@@ -366,6 +401,8 @@ def measure(bundle, seed: int = 0, per_goal: int = 8, warmup: int = 200, window:
     return QualityReport(
         sprites=len(bundle.velocity), fps=float(bundle.fps), window=window,
         cycle_share=len(cycling) / len(periods), cycle_periods=sorted(cycling),
+        replay_share=float(np.mean([share for share, _ in replayed])),
+        replay_period=float(np.median(replay_periods)) if replay_periods else None,
         goals_deg=list(GOALS_DEG), heading_error_deg=[round(e, 2) for e in per_goal_err],
         heading_error_compass_deg=float(np.median(per_goal_err[0::2])),
         heading_error_halfway_deg=float(np.median(per_goal_err[1::2])),
@@ -403,7 +440,10 @@ def format_report(report: QualityReport) -> str:
         f"  repetition   {100 * r.cycle_share:.0f}% of steered sprites replay an exact "
         f"cycle over {r.window} steps"
         + (f" (periods {min(r.cycle_periods)}..{max(r.cycle_periods)})" if r.cycle_periods
-           else ""),
+           else "")
+        + f"; {100 * r.replay_share:.0f}% of steps replay a clip of up to {REPLAY_MAX_STEPS} "
+        f"steps {REPLAY_COPIES} times in a row"
+        + (f" (median period {r.replay_period:g} steps)" if r.replay_period else ""),
         f"  heading      median error {r.heading_error_compass_deg:.1f} deg at compass goals, "
         f"{r.heading_error_halfway_deg:.1f} deg half-way; swing {r.heading_swing_deg:.1f} deg",
         f"               per goal (deg:err) {errs}",

@@ -15,7 +15,7 @@ from vsprite.bundle import default_bundle_path
 from vsprite.sim import format_quality, measure_quality
 from vsprite.sim._quality import (GOALS_DEG, HOLD_FRAMES, HOLD_SECONDS, TURN_TOLERANCE_DEG,
                                  _first_turns, footage_coverage, footage_turn_steps,
-                                 pointer_points)
+                                 pointer_points, replays)
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +43,7 @@ def test_report_of_a_synthetic_bundle(bundle):
     report = measure_quality(bundle, per_goal=4, pointer_count=9, novelty=0.0)
     assert len(report.heading_error_deg) == 16
     assert 0.0 <= report.cycle_share <= 1.0
+    assert 0.0 <= report.replay_share <= 1.0
     assert report.pointer_points == 9
     assert report.footage_turn_steps["180"] is None  # these runs turn slowly
     # The footage's own next frames: the walks along runs keep most steps.
@@ -131,6 +132,20 @@ def test_a_heading_held_once_is_not_held(tmp_path):
     hold_s, held = footage_coverage(bundle)
     assert not any(held)
     np.testing.assert_allclose(np.array(hold_s)[0::2], 10 / 25.0)
+
+
+def test_replays_find_a_clip_played_three_times_and_no_more():
+    walk = list(range(100, 120))                  # 20 fresh tiles
+    loop = [7, 8, 9, 10, 11]                      # a clip of 5, played 3 times
+    share, periods = replays(walk + loop * 3 + walk[:10])
+    assert periods == [5] and share == pytest.approx(15 / 45)
+    share, periods = replays(walk + loop * 2 + [7, 8, 9] + walk[:10])   # 2.6 copies
+    assert (share, periods) == (0.0, [])
+    share, periods = replays([3] * 12)            # one frame held: period 1
+    assert (share, periods) == (1.0, [1])
+    # A clip longer than the longest counted is not a replay, however often.
+    share, periods = replays(list(range(50)) * 3, max_steps=40)
+    assert (share, periods) == (0.0, [])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

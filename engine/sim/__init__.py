@@ -32,17 +32,18 @@ and :attr:`World.bundle_index` says whose it is, for the renderer.
 ...                 bundle_index=tank.bundle_index)
 
 :func:`measure_quality` measures how well a bundle steers (``vsprite inspect
-BUNDLE --quality``).
+BUNDLE --quality``); :func:`footage_coverage` says which of its goal headings
+(``QUALITY_GOALS_DEG``) the footage itself holds.
 """
 
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
 from ._identity import DEFAULT_IDENTITY, IDENTITY_MODES, identity_graph
-from ._quality import QualityReport
+from ._quality import QUALITY_GOALS_DEG, QualityReport, footage_coverage
 from ._quality import format_report as format_quality
 from ._quality import measure as measure_quality
 from ._world import DEFAULT_NOVELTY, PARALLEL_MIN_SPRITES, RECENT_STEPS, World
 
 __all__ = ["World", "Controller", "Role", "FlockSettings", "keys_to_goal",
            "PARALLEL_MIN_SPRITES", "DEFAULT_NOVELTY", "RECENT_STEPS", "QualityReport",
-           "measure_quality", "format_quality",
+           "measure_quality", "format_quality", "footage_coverage", "QUALITY_GOALS_DEG",
            "IDENTITY_MODES", "DEFAULT_IDENTITY", "identity_graph"]

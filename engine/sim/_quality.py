@@ -49,7 +49,7 @@ import numpy as np
 from ._identity import IDENTITY_MODES, identity_graph, identity_switches
 
 #: Goal directions the report steers at: the 8 compass ones and the 8 half-way.
-GOALS_DEG = tuple(22.5 * k for k in range(16))
+GOALS_DEG = QUALITY_GOALS_DEG = tuple(22.5 * k for k in range(16))
 POP_DEG = 30.0          # a heading change above this in one step is a pop
 TURN_TOLERANCE_DEG = 20.0
 #: A replay: the same clip of at most ``REPLAY_MAX_STEPS`` tiles played

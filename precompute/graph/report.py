@@ -74,8 +74,19 @@ def summary(bundle) -> dict:
         "residual": stats.get("residual_direction_max"),
         "source": meta.get("source"),
         "producer": meta.get("producer"),
+        **held_goals_summary(bundle),
         **identity_summary(bundle),
     }
+
+
+def held_goals_summary(bundle) -> dict:
+    """The goal headings of ``inspect --quality`` that the footage holds (within
+    5 degrees for long enough to be steered there: ``vsprite.sim.footage_coverage``)."""
+    from vsprite.sim import QUALITY_GOALS_DEG, footage_coverage
+
+    _, held = footage_coverage(bundle)
+    return {"held_goals_deg": [g for g, h in zip(QUALITY_GOALS_DEG, held) if h],
+            "unheld_goals_deg": [g for g, h in zip(QUALITY_GOALS_DEG, held) if not h]}
 
 
 def identity_summary(bundle) -> dict:
@@ -123,10 +134,17 @@ def describe(path, args) -> int:
         errs = ", ".join(f"{k} {v:.0f}" for k, v in
                          zip(info["coverage"], info["rollout_heading_error_deg"]))
         lines.append(f"  steering     mean heading error of greedy rollouts (deg): {errs}")
+    held, unheld = info["held_goals_deg"], info["unheld_goals_deg"]
+    line = f"  headings     the footage holds {len(held)} of {len(held) + len(unheld)} goal headings"
+    if unheld:
+        line += (f"; not {', '.join(f'{g:g}' for g in unheld)} deg (steered there, the creature "
+                 f"alternates the nearest held ones)")
+    lines.append(line)
     if info["individuals"] is None:
         lines.append("  identity     no individuals recorded (one creature)")
     else:
-        lines.append(f"  identity     {info['individuals']} individuals, "
+        lines.append(f"  identity     {info['individuals']} individual"
+                     f"{'' if info['individuals'] == 1 else 's'}, "
                      f"{info['stand_alone_individuals']} can stand alone as characters "
                      f"(play --identity character)")
     if info["background"]:

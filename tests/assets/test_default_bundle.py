@@ -17,3 +17,13 @@ def test_default_bundle_is_small_valid_and_covers_all_directions():
     assert max(stats["rollout_heading_error_deg"]) < 20
     # Every sprite can continue: the shipped graph has no dead end.
     assert (np.diff(bundle.edge_offsets) > 0).all()
+
+
+def test_default_fish_holds_every_goal_heading():
+    """Filmed swimming 16 headings (assets/build_fish_bundle.sh), the footage holds
+    each goal of ``inspect --quality``: `inspect` lists none as not held."""
+    from vsprite.precompute.graph.report import summary
+
+    info = summary(vsprite.load_bundle())
+    assert info["unheld_goals_deg"] == [] and len(info["held_goals_deg"]) == 16
+

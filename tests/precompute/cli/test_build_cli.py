@@ -55,9 +55,14 @@ def test_build_writes_a_bundle_and_inspect_reports_it(sprites_file, tmp_path, ca
     north = int(np.sum(moving & (np.abs(heading - 90) <= 22.5)))
     assert info["coverage"]["E"] == east and info["coverage"]["N"] == north
 
+    # Held goal headings: the 16 of the quality report, each either held or not.
+    assert sorted(info["held_goals_deg"] + info["unheld_goals_deg"]) == [22.5 * k
+                                                                         for k in range(16)]
+
     assert main(["inspect", str(out)]) == 0
     text = capsys.readouterr().out
     assert "sprites" in text and "coverage" in text and "blend frames 4" in text
+    assert f"the footage holds {len(info['held_goals_deg'])} of 16 goal headings" in text
 
 
 def test_build_default_output_is_beside_the_input(sprites_file, tmp_path, capsys):

@@ -22,6 +22,17 @@ CHOICE_COUNT = CHOICE_FIRST_SEGMENT + CHOICE_SEGMENTS
 
 
 @njit(cache=True)
+def max_out_degree(edge_offsets):
+    """The largest out-degree of a CSR graph, at least 1. (A loop, not
+    ``np.diff``: numba's ``np.diff`` and its error path took 2.4 s to compile,
+    more than half of ``choice_tables``' own first compile.)"""
+    most = 1
+    for i in range(edge_offsets.shape[0] - 1):
+        most = max(most, edge_offsets[i + 1] - edge_offsets[i])
+    return most
+
+
+@njit(cache=True)
 def choice_tables(edge_offsets, edge_target, edge_cost, future, free_future):
     """The greedy choice, decided ahead for every (level, sprite, direction).
 
@@ -47,7 +58,7 @@ def choice_tables(edge_offsets, edge_target, edge_cost, future, free_future):
     choice_w = np.full((n_levels, n_sprites, n_dir, CHOICE_SEGMENTS - 1), 2.0, np.float32)
     choice_e = np.zeros((n_levels, n_sprites, n_dir, CHOICE_COUNT + 1), np.uint8)
     free_best = np.empty(n_sprites, np.int64)
-    alpha = np.empty(max(np.max(np.diff(edge_offsets)), 1), np.float64)
+    alpha = np.empty(max_out_degree(edge_offsets), np.float64)
     beta = np.empty_like(alpha)
     at_one = np.empty_like(alpha)
     for i in range(n_sprites):

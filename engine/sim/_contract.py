@@ -189,7 +189,7 @@ Grid = namedtuple("Grid", ["cell_start", "cell_of", "items", "snapshot", "snapsh
 #: holds for longer than a report window: on vtest.avi's first 300 frames, 2% of
 #: the walks at 45 degrees loop 6 frames of one walker, whose only way on turns
 #: him back (34 sigma of future cost). Doubling the penalty each round broke that
-#: loop but cost heading everywhere (worst held goal 4.8 -> 6.8 degrees on the
+#: loop but cost heading on most bundles (worst held goal 4.8 -> 6.8 degrees on the
 #: whole clip), so the growth stays linear.
 Memory = namedtuple("Memory", ["came_from", "cost", "recent", "streak", "seen_bits"])
 

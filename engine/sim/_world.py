@@ -13,7 +13,7 @@ from ..bundle import BUNDLE_SCHEMA, Bundle, validate
 from ..errors import VspriteError
 from . import _contract as K
 from ._choice import choice_tables
-from ._drivers import run_steps_parallel, run_steps_serial
+from ._drivers import run_flocking_steps_serial, run_steps_parallel, run_steps_serial
 from ._controls import Controller, FlockSettings, Role, keys_to_goal
 from ._directions import MAX_GAP_DEG, refined_tables
 from ._identity import DEFAULT_IDENTITY, identity_graph
@@ -1172,9 +1172,12 @@ class World:
             run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
                                  self._tables, self._obstacles, self._grid,
                                  numba.get_num_threads(), self._memory)
+        elif self._params[K.P_USE_GRID] > 0.0:
+            run_flocking_steps_serial(self.steps, steps, self._n, self._params, self._state,
+                                      self._tables, self._obstacles, self._grid, self._memory)
         else:
             run_steps_serial(self.steps, steps, self._n, self._params, self._state,
-                               self._tables, self._obstacles, self._grid, self._memory)
+                             self._tables, self._obstacles, self._memory)
         self.steps += steps
         if self._log is not None:
             self._log.append(tuple(np.array(a) for a in self.last_transitions))

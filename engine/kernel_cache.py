@@ -22,6 +22,10 @@ from pathlib import Path
 
 from numba.core import caching
 
+# Every kernel module imports this one before its first kernel: the place to pick
+# the threading layer before a parallel loop can start (see there).
+from . import kernel_threads  # noqa: F401
+
 __all__ = ["kernel_sources", "sources_stamp"]
 
 _RUNTIME = Path(__file__).resolve().parent

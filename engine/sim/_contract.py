@@ -26,7 +26,8 @@ from collections import namedtuple
 
 import numpy as np
 
-# Numba's OpenMP threading layer makes idle worker threads spin by default. A game
+# Where numba runs on GNU OpenMP (no TBB: see vsprite.kernel_threads, or the user's
+# NUMBA_THREADING_LAYER=omp): its layer makes idle worker threads spin by default. A game
 # loop leaves the simulation's parallel regions for its own work (drawing), and on
 # a machine whose cores are busy the spinning workers then fight the main thread:
 # measured on 2 cores with another process running, a 10,000-sprite step took 30 ms

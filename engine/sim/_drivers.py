@@ -3,9 +3,19 @@
 One step is three passes: the grid (only when some sprite flocks,
 ``vsprite.sim._grid``), the flocking goals (``vsprite.sim._flocking``), and the
 step proper (``vsprite.sim._step``). The parallel driver (``prange``) and the
-serial ones give identical trajectories (every layout, the strips included, is
-the same for any number of chunks). Small worlds use a serial driver, since
-starting a parallel loop costs more than stepping a few thousand sprites; a
+serial ones give bit-identical trajectories on any processor and any number of
+threads, by design:
+
+- every layout, the strips included, is the same for any number of chunks, and
+  each sprite's sums run over its own neighbours in grid order, never across
+  chunks (no reduction whose order follows the threads);
+- no trajectory kernel is compiled with ``fastmath``: LLVM inlines a kernel into
+  each driver and optimises each copy on its own, and with reassociation or
+  fused multiply-adds allowed two copies of the same loop may round differently
+  (the serial and parallel flocking goals of one world once differed by 1e-6 on
+  an AMD EPYC). Without it every copy computes exactly IEEE's result.
+
+Small worlds use a serial driver, since starting a parallel loop costs more than stepping a few thousand sprites; a
 small world where no sprite flocks uses the one without the grid and flocking
 passes, so that a first run (``vsprite play``, one creature after the mouse)
 does not compile them: 3.8 of the 17 s that run spent compiling.

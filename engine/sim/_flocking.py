@@ -23,8 +23,12 @@ from ._contract import TWO_PI as _TWO_PI
 from ._contract import U as _U
 from ._grid import FLAG_FLOCKS, FLAG_PHASE_SHIFT, FLAG_PREDATOR, cell_index
 
+# Rows of the per-lane sums of the strip pass (see flock_range).
+_COUNT, _ALI_U, _ALI_V, _COH_U, _COH_V, _SEP_U, _SEP_V, _COINCIDENT = range(8)
+_N_SUMS = 8
 
-@njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "arcp", "nsz"})
+
+@njit(cache=True, error_model="numpy")
 def flock_range(start, stop, step, params, grid, flock_goal):
     """Reynolds flocking goals of the flocking sprites in grid slots ``start..stop-1``.
 
@@ -41,9 +45,11 @@ def flock_range(start, stop, step, params, grid, flock_goal):
 
     The loops are written out flat on purpose: numba passes arrays to a called
     function with an atomic reference-count increment and decrement each, which,
-    once per sprite, would cost more than the work. Floating-point sums may be
-    reordered (``fastmath`` without the no-NaN and no-infinity assumptions); the
-    result stays deterministic. ``error_model="numpy"`` drops numba's
+    once per sprite, would cost more than the work. No ``fastmath``: with
+    reassociation or fused multiply-adds allowed, LLVM may compile this loop
+    differently where it is inlined into the serial driver and into the parallel
+    one, and their trajectories then differ in the last bits on some processors
+    (see ``vsprite.sim._drivers``). ``error_model="numpy"`` drops numba's
     zero-division checks (the divisions here cannot divide by zero, or divide
     by an infinity on purpose).
     """
@@ -101,6 +107,10 @@ def flock_range(start, stop, step, params, grid, flock_goal):
     st_hv = strip_data[3]
     st_sp = strip_data[4]
     far = np.float32(1e30)
+    # One running sum per SIMD lane and quantity: the compiler keeps each lane's
+    # sum in a vector register without being allowed to reorder a sum (no
+    # fastmath), so every copy of this loop adds in the same order.
+    lane_sums = np.empty((_N_SUMS, FLOCK_LANES), np.float32)
 
     # The sprites whose turn it is, gathered first without a branch (in grid
     # order their phases alternate at random, and a mispredicted branch per
@@ -153,6 +163,9 @@ def flock_range(start, stop, step, params, grid, flock_goal):
             x_hi = cell_index(pu + reach, g_u0, g_inv, g_nu)
             s0 = _U(strip_start[cv, x_lo])
             s1 = _U(strip_start[cv, x_hi + 1])
+            for q in range(_N_SUMS):
+                for l in range(FLOCK_LANES):
+                    lane_sums[q, l] = f32_zero
             # (Two copies of one loop: the species test costs the mixing
             # case a load and a compare per candidate.)
             if apart:
@@ -165,17 +178,17 @@ def flock_range(start, stop, step, params, grid, flock_goal):
                         nd2 = nd2 if s < s1 else far
                         # Only the sprite's own species counts as a flockmate.
                         inside = f32_one if nd2 < nb2_32 and st_sp[s] == my_sp else f32_zero
-                        count += inside
-                        ali_u += inside * st_hu[s]
-                        ali_v += inside * st_hv[s]
-                        coh_u -= inside * ndu
-                        coh_v -= inside * ndv
                         # Separation (sep2 - d^2) / (d^2 + eps): strongest close
                         # by, zero at the separation radius, no square root.
                         push = max(sep2_32 - nd2, f32_zero) / (nd2 + sep_eps_32)
-                        sep_u += ndu * push
-                        sep_v += ndv * push
-                        coincident += f32_one if nd2 < f32_tiny else f32_zero
+                        lane_sums[_COUNT, l] += inside
+                        lane_sums[_ALI_U, l] += inside * st_hu[s]
+                        lane_sums[_ALI_V, l] += inside * st_hv[s]
+                        lane_sums[_COH_U, l] -= inside * ndu
+                        lane_sums[_COH_V, l] -= inside * ndv
+                        lane_sums[_SEP_U, l] += ndu * push
+                        lane_sums[_SEP_V, l] += ndv * push
+                        lane_sums[_COINCIDENT, l] += f32_one if nd2 < f32_tiny else f32_zero
             else:
                 for b0 in range(s0, s1, lanes):
                     for l in range(FLOCK_LANES):
@@ -185,17 +198,31 @@ def flock_range(start, stop, step, params, grid, flock_goal):
                         nd2 = ndu * ndu + ndv * ndv
                         nd2 = nd2 if s < s1 else far
                         inside = f32_one if nd2 < nb2_32 else f32_zero
-                        count += inside
-                        ali_u += inside * st_hu[s]
-                        ali_v += inside * st_hv[s]
-                        coh_u -= inside * ndu
-                        coh_v -= inside * ndv
-                        # Separation (sep2 - d^2) / (d^2 + eps): strongest close
-                        # by, zero at the separation radius, no square root.
                         push = max(sep2_32 - nd2, f32_zero) / (nd2 + sep_eps_32)
-                        sep_u += ndu * push
-                        sep_v += ndv * push
-                        coincident += f32_one if nd2 < f32_tiny else f32_zero
+                        lane_sums[_COUNT, l] += inside
+                        lane_sums[_ALI_U, l] += inside * st_hu[s]
+                        lane_sums[_ALI_V, l] += inside * st_hv[s]
+                        lane_sums[_COH_U, l] -= inside * ndu
+                        lane_sums[_COH_V, l] -= inside * ndv
+                        lane_sums[_SEP_U, l] += ndu * push
+                        lane_sums[_SEP_V, l] += ndv * push
+                        lane_sums[_COINCIDENT, l] += f32_one if nd2 < f32_tiny else f32_zero
+            # The lanes folded in halves, always in this order: element-wise
+            # adds, which vectorise without reassociation.
+            width = FLOCK_LANES // 2
+            while width > 0:
+                for q in range(_N_SUMS):
+                    for l in range(width):
+                        lane_sums[q, l] += lane_sums[q, l + width]
+                width //= 2
+            count = lane_sums[_COUNT, 0]
+            ali_u = lane_sums[_ALI_U, 0]
+            ali_v = lane_sums[_ALI_V, 0]
+            coh_u = lane_sums[_COH_U, 0]
+            coh_v = lane_sums[_COH_V, 0]
+            sep_u = lane_sums[_SEP_U, 0]
+            sep_v = lane_sums[_SEP_V, 0]
+            coincident = lane_sums[_COINCIDENT, 0]
         else:
             # Cells of one grid row are contiguous in grid order, so each row
             # in reach is one run of candidates.

@@ -103,7 +103,7 @@ def _xorshift(x):
     return x, r
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract", "arcp", "afn"})
+@njit(cache=True, error_model="numpy")
 def step_range(start, stop, step, params, state, tables, obstacles, scratch, memory):
     """One step (simulation step ``step``) of sprites ``start..stop-1``.
 
@@ -135,9 +135,10 @@ def step_range(start, stop, step, params, state, tables, obstacles, scratch, mem
       edges are compared only for a temperature above 0 and for the few
       tables whose envelope has more than ``CHOICE_SEGMENTS`` segments.
     - ``error_model="numpy"`` drops the zero-division checks (every division
-      here is guarded or harmless); ``fastmath`` allows fused multiply-adds,
-      reciprocals and faster library functions, not the no-NaN and
-      no-infinity assumptions.
+      here is guarded or harmless). No ``fastmath``: fused multiply-adds,
+      reciprocals and approximate library functions are LLVM's to apply or
+      not wherever this is inlined, so the serial and the parallel driver could
+      round differently (see ``vsprite.sim._drivers``).
     """
     pos = state.position
     prev = state.previous_position

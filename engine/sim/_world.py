@@ -11,6 +11,7 @@ import numpy as np
 
 from ..bundle import BUNDLE_SCHEMA, Bundle, validate
 from ..errors import VspriteError
+from ..kernel_threads import parallel_safe
 from . import _contract as K
 from ._choice import choice_tables
 from ._drivers import run_flocking_steps_serial, run_steps_parallel, run_steps_serial
@@ -1168,7 +1169,9 @@ class World:
             return
         self._prepare()
         parallel = self._n >= PARALLEL_MIN_SPRITES if self.parallel is None else self.parallel
-        if parallel:
+        # (In a child forked after GNU OpenMP ran, a parallel loop would end the
+        # process; the serial drivers give the same bits: vsprite.kernel_threads.)
+        if parallel and parallel_safe():
             run_steps_parallel(self.steps, steps, self._n, self._params, self._state,
                                  self._tables, self._obstacles, self._grid,
                                  numba.get_num_threads(), self._memory)

@@ -72,3 +72,25 @@ def test_max_out_degree_is_the_largest_row():
         assert max_out_degree(offsets) == max(int(degree.max()), 1)
     assert max_out_degree(np.zeros(1, np.int64)) == 1      # no sprites
     assert max_out_degree(np.zeros(4, np.int64)) == 1      # no edges
+
+
+def test_no_trajectory_kernel_lets_llvm_round_as_it_likes():
+    """Serial and parallel stepping are bit-identical by design, not by luck of
+    one processor: LLVM optimises each inlined copy of a kernel on its own, and
+    with ``fastmath`` (reassociation, fused multiply-adds, approximate functions)
+    two copies of one loop may round differently. On a 2-core AMD EPYC the
+    serial and parallel flocking goals once differed by 9.5e-7 that way."""
+    import inspect
+
+    from numba.core.registry import CPUDispatcher
+
+    from vsprite.sim import _choice, _drivers, _flocking, _grid, _step
+
+    kernels = [(module.__name__, name, obj)
+               for module in (_choice, _drivers, _flocking, _grid, _step)
+               for name, obj in inspect.getmembers(module, lambda o: isinstance(o, CPUDispatcher))
+               if obj.__module__ == module.__name__]
+    assert len(kernels) >= 10
+    loose = [f"{mod}.{name}: fastmath={obj.targetoptions['fastmath']}"
+             for mod, name, obj in kernels if obj.targetoptions.get("fastmath")]
+    assert not loose, loose

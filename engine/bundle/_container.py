@@ -12,11 +12,13 @@ archive either: only stored and deflated members without exotic flags are
 opened, a member's declared size must match its ``.npy`` header and be
 plausible for its compressed size (no zip bombs), ``meta.json`` is checked
 against the schema's declared fields before any value is used, and every
-failure of the parsers below is one :class:`BundleError` line.
+failure of the parsers below is one :class:`BundleError` line. Only a regular file
+is read at all (not a FIFO, a device or a socket), and never past its size.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
@@ -32,7 +34,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import BundleError
-from ..io import atomic_output
+from ..io import atomic_output, open_input
 from .meta import MAX_META_DEPTH, _shown, check_meta, nesting_depth
 
 FORMAT_NAME = "vsprite"
@@ -184,29 +186,34 @@ _NPY_PREFIX = 16 << 10
 _NPY_MAGIC = b"\x93NUMPY"
 
 
-def _open_zip(path) -> zipfile.ZipFile:
+#: What a reader of each kind of file asks for, when the path is not a regular file.
+_EXPECTED = {"bundle": "a .vsb bundle file", "sprites": "a .sprites file",
+             "texture": "a .vtx video texture file"}
+_ANY_KIND = "a vsprite file (.vsb, .sprites or .vtx)"
+
+
+@contextlib.contextmanager
+def _open_zip(path, expected: str = _ANY_KIND):
+    """The archive at ``path``, its members checked; closed (file too) on leaving.
+
+    Only a regular file is opened (a FIFO, a device such as ``/dev/zero``, a socket
+    or a folder is refused in one line before it is opened), and no read goes past
+    the size the file had when it was opened (:func:`vsprite.io.open_input`).
+    """
     path = Path(path)
-    if not path.exists():
-        raise _fail(path, "no such file")
-    if path.is_dir():
-        raise _fail(path, "is a folder, not a vsprite file")
+    fp = open_input(path, expected, error=BundleError)
     try:
-        with open(path, "rb"):
-            pass  # a permission problem is not corruption: say which it is
-    except OSError as exc:
-        raise _fail(path, f"cannot read ({exc.strerror or exc})") from None
-    try:
-        zf = zipfile.ZipFile(path)
-    except _PARSE_ERRORS:  # includes OSError: a seek to a bogus offset
-        raise _fail(path, "not a vsprite file (not a zip archive, or truncated)") from None
-    try:
-        size = path.stat().st_size
-        for info in zf.infolist():
-            _check_member(path, zf, info, size)
-    except BaseException:
-        zf.close()
-        raise
-    return zf
+        try:
+            zf = zipfile.ZipFile(fp)
+        except _PARSE_ERRORS:  # includes OSError: a seek to a bogus offset
+            raise _fail(path, "not a vsprite file (not a zip archive, or truncated)") from None
+        with zf:
+            size = fp.raw.size
+            for info in zf.infolist():
+                _check_member(path, zf, info, size)
+            yield zf
+    finally:
+        fp.close()
 
 
 def _check_member(path, zf: zipfile.ZipFile, info: zipfile.ZipInfo, archive_size: int):
@@ -402,7 +409,7 @@ def read_container(path, schema: Schema, names=None) -> tuple[dict, dict]:
         With a one-line message naming the file and the problem.
     """
     path = Path(path)
-    with _open_zip(path) as zf:
+    with _open_zip(path, _EXPECTED.get(schema.kind, _ANY_KIND)) as zf:
         meta = _read_meta(path, zf)
         kind = meta.get("kind")
         if kind != schema.kind:

@@ -11,6 +11,14 @@ complete before a single rename puts it in place.
   it). Only then is the old folder removed. An existing folder is replaced only if
   it is empty or an earlier vsprite output of the same kind: a folder of the
   user's is refused, never deleted.
+- The marker records each file vsprite wrote with its size and SHA-256, so it
+  proves what it owns: a folder is replaced only if every file in it is listed
+  and still has the recorded size and contents. A forged marker naming a user's
+  file, a file the user edited since, anything unlisted, or a marker of an older
+  vsprite (names only) is refused in one line before any work starts, checked
+  again just before the swap, and nothing is deleted. After the swap, the old
+  folder's files go one by one, and only those that are still the very files
+  checked.
 - Temporaries carry the writer's process id. A process killed outright leaves its
   temporaries behind; the next write of the same output removes those whose
   process no longer runs (and puts back an old folder that was parked mid-swap).
@@ -21,20 +29,30 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import hashlib
 import json
 import os
 import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 from pathlib import Path
 
 from ..errors import VspriteError
+from ._inputs import read_input
 
 #: The file inside every folder vsprite writes: what kind of output it is and which
-#: files it wrote, so that replacing it can never delete anything of the user's.
+#: files it wrote, with the size and SHA-256 of each, so that replacing it can never
+#: delete anything of the user's.
 MARKER = ".vsprite-output.json"
+#: Version of the marker's layout. Version 1 (no "marker" key) listed names only
+#: and proves nothing: such a folder is refused.
+MARKER_VERSION = 2
+#: A marker larger than this is not vsprite's (a million frames need about 120 MB).
+_MAX_MARKER_BYTES = 256 << 20
+_CHUNK = 1 << 20
 #: The kind of folder :func:`vsprite.io.open_video_writer` writes.
 FRAMES_KIND = "png-frames"
 
@@ -58,7 +76,9 @@ def check_output_path(path: str | os.PathLike, directory: bool = False,
     Called before long work starts, so that a typo in ``-o`` does not cost a
     ten-minute extraction. ``directory`` says the output is a folder (a PNG
     sequence): it may replace an empty folder or an earlier vsprite folder of the
-    same ``kind``, but not a file and not a folder of the user's.
+    same ``kind``, but not a file and not a folder of the user's. "Earlier vsprite
+    folder" is proven, not claimed: every file in it must be listed in its marker
+    with the size and SHA-256 it still has (see the module's docstring).
     """
     path = Path(path)
     parent = path.parent
@@ -75,35 +95,252 @@ def check_output_path(path: str | os.PathLike, directory: bool = False,
     return path
 
 
-def _check_replaceable(folder: Path, kind: str) -> None:
-    """Refuse to replace ``folder`` unless it is empty or vsprite's own of ``kind``."""
+def _check_replaceable(folder: Path, kind: str) -> dict:
+    """Refuse to replace ``folder`` unless it is empty or provably vsprite's own of ``kind``.
+
+    Returns the fingerprints of the files it may remove (:func:`_fingerprint`).
+    """
+    audit = _audit(folder)
+    if audit.problem is None and audit.kind is not None and audit.kind != kind:
+        raise VspriteError(f"{folder}: the folder is a vsprite output of another kind "
+                           f"({audit.kind!r}, not {kind!r}); it is not replaced")
+    if audit.problem is not None:
+        raise VspriteError(audit.problem)
+    return audit.owned
+
+
+# ----------------------------------------------------------------- the marker
+
+def _fingerprint(st: os.stat_result) -> tuple:
+    """What identifies one version of a file: which file, its size, and when it changed.
+
+    The ``ctime`` cannot be set by anyone (any write, rename or chmod moves it on),
+    so a file with the same fingerprint has not been touched since.
+    """
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
+#: Files this process has hashed: fingerprint -> SHA-256. A folder checked before
+#: the work and again at the swap is read once, not twice.
+_HASHED: dict[tuple, str] = {}
+
+
+def _sha256(path: Path, st: os.stat_result) -> str | None:
+    """The SHA-256 of regular file ``path`` (lstat ``st``), or None if unreadable.
+
+    Opened without following a symbolic link and without blocking, and read no
+    further than ``st.st_size``.
+    """
+    key = _fingerprint(st)
+    digest = _HASHED.get(key)
+    if digest is not None:
+        return digest
+    flags = (os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+             | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
+    try:
+        fd = os.open(path, flags)
+    except OSError:
+        return None
+    try:
+        if _fingerprint(os.fstat(fd)) != key:
+            return None  # changed since the lstat
+        h = hashlib.sha256()
+        left = st.st_size
+        while left > 0:
+            chunk = os.read(fd, min(_CHUNK, left))
+            if not chunk:
+                break
+            h.update(chunk)
+            left -= len(chunk)
+        if left:
+            return None  # shorter than it said
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+    digest = h.hexdigest()
+    _HASHED[key] = digest
+    return digest
+
+
+def _record(folder: Path, name: str) -> dict | None:
+    """``{"size", "sha256"}`` of regular file ``folder/name``, or None."""
+    try:
+        st = os.lstat(folder / name)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return None
+    digest = _sha256(folder / name, st)
+    return None if digest is None else {"size": st.st_size, "sha256": digest}
+
+
+def _write_marker(folder: Path, kind: str) -> None:
+    """Record every file in ``folder`` with its size and SHA-256 (hashed as written)."""
+    files = {}
+    for name in sorted(os.listdir(folder)):
+        if name == MARKER:
+            continue
+        record = _record(folder, name)
+        if record is not None:  # the writers write regular files only
+            files[name] = record
+    head = json.dumps({"written_by": "vsprite", "marker": MARKER_VERSION, "kind": kind})
+    lines = ",\n".join(f"{json.dumps(name)}: {json.dumps(record)}"
+                       for name, record in files.items())
+    text = f"{head[:-1]}, \"files\": {{" + (f"\n{lines}\n" if lines else "") + "}}\n"
+    (folder / MARKER).write_text(text, encoding="utf-8")  # one line per file
+
+
+def _valid_name(name) -> bool:
+    return (isinstance(name, str) and name not in ("", ".", "..", MARKER) and "/" not in name
+            and os.sep not in name and (os.altsep is None or os.altsep not in name)
+            and "\0" not in name)
+
+
+def _valid_record(record) -> bool:
+    if not isinstance(record, dict):
+        return False
+    size, digest = record.get("size"), record.get("sha256")
+    return (isinstance(size, int) and not isinstance(size, bool) and size >= 0
+            and isinstance(digest, str) and len(digest) == 64
+            and all(c in "0123456789abcdef" for c in digest))
+
+
+class _Audit:
+    """What a folder's marker proves: its kind, the files that may go, or the problem.
+
+    Attributes
+    ----------
+    kind : str or None
+        The kind the marker records (None: no valid marker).
+    owned : dict
+        Name -> fingerprint of each file whose size and SHA-256 match the marker
+        (all of them, even where there is a problem with others).
+    problem : str or None
+        Why the folder may not be replaced, as the one-line message (the first
+        found); None if every entry in it is a listed file that still matches (or
+        it is empty).
+    """
+
+    def __init__(self, kind=None, owned=None, problem=None):
+        self.kind, self.owned, self.problem = kind, owned or {}, problem
+
+
+def _audit(folder: Path) -> _Audit:
+    """Check every entry of ``folder`` against its marker; never changes anything."""
     try:
         entries = set(os.listdir(folder))
     except OSError as exc:
-        raise VspriteError(f"{folder}: cannot read the existing output folder "
-                           f"({exc.strerror})") from None
+        return _Audit(problem=f"{folder}: cannot read the existing output folder "
+                              f"({exc.strerror})")
     if not entries:
-        return
-    refuse = (f"{folder}: the folder exists and holds files vsprite did not write; "
-              f"it is not replaced (choose a new folder name or empty it)")
+        return _Audit()
+    fix = "it is not replaced (choose a new folder name or empty it)"
+    not_ours = f"{folder}: the folder exists and holds files vsprite did not write; {fix}"
+    if MARKER not in entries:
+        return _Audit(problem=not_ours)
     try:
-        marker = json.loads((folder / MARKER).read_text(encoding="utf-8"))
-        written = set(marker["files"]) if marker.get("written_by") == "vsprite" else None
-        old_kind = marker.get("kind")
-    except (OSError, ValueError, TypeError, KeyError, AttributeError):
-        raise VspriteError(refuse) from None
-    if written is None:
-        raise VspriteError(refuse)
-    if old_kind != kind:
-        raise VspriteError(f"{folder}: the folder is a vsprite output of another kind "
-                           f"({old_kind!r}, not {kind!r}); it is not replaced")
-    extra = sorted(entries - written - {MARKER})
-    if extra or any((folder / name).is_dir() and not (folder / name).is_symlink()
-                    for name in entries - {MARKER}):
-        example = f" (such as {extra[0]!r})" if extra else ""
-        raise VspriteError(f"{folder}: the folder holds files vsprite did not write"
-                           f"{example}; it is not replaced (choose a new folder name or "
-                           f"empty it)")
+        marker = json.loads(read_input(folder / MARKER, "vsprite's output marker",
+                                       limit=_MAX_MARKER_BYTES).decode("utf-8"))
+    except (VspriteError, ValueError, RecursionError):
+        return _Audit(problem=not_ours)
+    if not isinstance(marker, dict) or marker.get("written_by") != "vsprite":
+        return _Audit(problem=not_ours)
+    kind, files = marker.get("kind"), marker.get("files")
+    if marker.get("marker") != MARKER_VERSION or not isinstance(files, dict):
+        return _Audit(kind=kind, problem=(
+            f"{folder}: the folder's {MARKER} records no sizes or hashes (an older "
+            f"vsprite, or not vsprite's), so it cannot prove which files vsprite wrote; "
+            f"it is not replaced (delete the folder yourself or choose another name)"))
+    if not all(_valid_name(n) and _valid_record(r) for n, r in files.items()):
+        return _Audit(kind=kind, problem=f"{folder}: the folder's {MARKER} is not a valid "
+                                         f"vsprite marker; {fix}")
+    problem = None
+    extra = sorted(entries - set(files) - {MARKER})
+    if extra:
+        problem = (f"{folder}: the folder holds files vsprite did not write (such as "
+                   f"{extra[0]!r}); {fix}")
+    owned = {}
+    for name in sorted(entries & set(files)):
+        want = files[name]
+        try:
+            st = os.lstat(folder / name)
+        except FileNotFoundError:
+            continue  # gone since the listing: nothing to remove
+        except OSError as exc:
+            problem = problem or f"{folder}: cannot check {name!r} ({exc.strerror}); {fix}"
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            now = "a folder" if stat.S_ISDIR(st.st_mode) else "a link or special file"
+            problem = problem or (f"{folder}: {name!r} is not the file vsprite wrote (it is "
+                                  f"now {now}); it is kept and the folder is not replaced "
+                                  f"(choose a new folder name)")
+            continue
+        if st.st_size != want["size"] or _sha256(folder / name, st) != want["sha256"]:
+            problem = problem or (f"{folder}: {name!r} is not the file vsprite wrote (its "
+                                  f"size or contents changed since); it is kept and the "
+                                  f"folder is not replaced (choose a new folder name, or "
+                                  f"move the file out)")
+            continue
+        owned[name] = _fingerprint(st)
+    return _Audit(kind=kind, owned=owned, problem=problem)
+
+
+def _remove_owned(folder: Path, owned: dict | None = None) -> list[str]:
+    """Remove from ``folder`` only vsprite's own files, then the folder if it is empty.
+
+    ``owned`` (name -> fingerprint, from :func:`_audit`) names the files that may go;
+    each is removed only if it is still that very file. Without ``owned``, the
+    folder is audited first. Returns the names kept (empty: the folder is gone).
+    """
+    if owned is None:
+        owned = _audit(folder).owned
+    try:
+        names = os.listdir(folder)
+    except FileNotFoundError:
+        return []
+    except OSError:
+        return [MARKER]
+    kept = []
+    for name in names:
+        if name == MARKER:
+            continue
+        try:
+            same = _fingerprint(os.lstat(folder / name)) == owned.get(name)
+            if same:
+                os.unlink(folder / name)
+                continue
+        except FileNotFoundError:
+            continue
+        except OSError:
+            pass
+        kept.append(name)
+    if not kept:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(folder / MARKER)
+        try:
+            os.rmdir(folder)
+        except FileNotFoundError:
+            pass
+        except OSError:
+            with contextlib.suppress(OSError):
+                return sorted(os.listdir(folder))
+    return sorted(kept)
+
+
+def _keep_aside(folder: Path, path: Path) -> Path:
+    """Give a parked old folder that still holds files not proven vsprite's a visible
+    name beside ``path`` (``NAME.kept``, ``NAME.kept-2``, ...); return it."""
+    for n in range(1, 1000):
+        aside = path.with_name(f"{path.name}.kept" + ("" if n == 1 else f"-{n}"))
+        if os.path.lexists(aside):
+            continue
+        try:
+            os.rename(folder, aside)
+        except OSError:
+            continue
+        return aside
+    return folder
 
 
 # ----------------------------------------------------------------- temporaries
@@ -134,7 +371,10 @@ def remove_stale_temporaries(path: str | os.PathLike) -> list[Path]:
 
     Only names of ``path``'s own temporaries whose process no longer runs are
     touched. An old folder parked mid-swap (``.old``) is put back if ``path`` is
-    missing, which happens only if a run was killed between its two renames.
+    missing, which happens only if a run was killed between its two renames. An
+    old output that a killed run had swapped out but not yet removed (it carries
+    a marker) loses only the files its marker proves vsprite's; if anything else
+    is in it, it is kept under a visible name (``NAME.kept``).
     """
     path = Path(path)
     pattern = _temporary_pattern(path)
@@ -152,7 +392,13 @@ def remove_stale_temporaries(path: str | os.PathLike) -> list[Path]:
             if match.group(2) == "old" and not os.path.lexists(path):
                 os.rename(stale, path)
                 continue
-            _remove(stale)
+            if (stale.is_dir() and not stale.is_symlink()
+                    and os.path.lexists(stale / MARKER)):
+                if _remove_owned(stale):  # something in it is not provably vsprite's
+                    _keep_aside(stale, path)
+                    continue
+            else:  # a file, or a folder being written when its run was killed
+                _remove(stale)
             removed.append(stale)
     return removed
 
@@ -262,12 +508,6 @@ def _swap_in_folder(tmp: Path, path: Path) -> Path | None:
     return old
 
 
-def _write_marker(folder: Path, kind: str) -> None:
-    files = sorted(name for name in os.listdir(folder) if name != MARKER)
-    (folder / MARKER).write_text(json.dumps({"written_by": "vsprite", "kind": kind,
-                                             "files": files}) + "\n", encoding="utf-8")
-
-
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike, directory: bool = False, kind: str = FRAMES_KIND):
     """Yield a temporary path next to ``path``; move it to ``path`` on success.
@@ -292,11 +532,15 @@ def atomic_output(path: str | os.PathLike, directory: bool = False, kind: str = 
     remove_stale_temporaries(path)
     tmp = _make_temporary(path, directory)
     old = None
+    owned: dict = {}
     committed = False
     try:
         yield tmp
         if directory:
             _write_marker(tmp, kind)
+            # Again, now: the old folder may have changed during the work. (Unchanged
+            # files were hashed by the first check and are not read again.)
+            owned = _check_swappable(path, kind)
         with _interrupts_deferred():
             try:
                 old = _swap_in_folder(tmp, path) if directory else os.replace(tmp, path)
@@ -313,4 +557,29 @@ def atomic_output(path: str | os.PathLike, directory: bool = False, kind: str = 
         raise
     finally:
         if old is not None:  # the replaced folder; if this is interrupted, the next
-            _remove(old)     # run removes the rest (a stale temporary by its name)
+            _retire(old, owned, path)  # run removes the rest (a stale temporary)
+
+
+def _check_swappable(path: Path, kind: str) -> dict:
+    """At the swap: what is at ``path`` now may still be replaced; its removable files."""
+    if not os.path.lexists(path):
+        return {}
+    if path.is_symlink():  # the link is replaced, what it points to is left alone
+        return {}
+    if not path.is_dir():
+        raise VspriteError(f"{path}: cannot write output folder, a file of that name exists")
+    return _check_replaceable(path, kind)
+
+
+def _retire(old: Path, owned: dict, path: Path) -> None:
+    """Remove the replaced folder ``old``: only the files checked at the swap."""
+    if old.is_symlink():  # a link to a folder: the link goes, the folder stays
+        _remove(old)
+        return
+    kept = _remove_owned(old, owned) if old.is_dir() else [old.name]
+    if kept:  # changed between the check and the swap: nothing of it is lost
+        aside = _keep_aside(old, path)
+        from ._progress import note
+
+        note(f"{path}: replaced; files of the old folder that changed meanwhile are kept "
+             f"in {aside}")

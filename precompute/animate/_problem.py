@@ -210,16 +210,20 @@ class Problem:
     def _load_mask(self, spec):
         from PIL import Image
 
+        from vsprite.io import open_input
+
         o = spec.options
         path = self.scene.base_dir / o["mask"]
         try:
-            with Image.open(path) as img:
+            # A regular file only (not a FIFO or a device), read no further than its size.
+            with open_input(path, "an image file", missing="no such image") as f, \
+                    Image.open(f) as img:
                 if img.mode in ("RGBA", "LA") or "transparency" in img.info:
                     arr = np.asarray(img.convert("RGBA"))[..., 3]
                 else:
                     arr = np.asarray(img.convert("L"))
-        except FileNotFoundError:
-            raise self.scene.error(spec.path + ("mask",), f"no such image {path}") from None
+        except VspriteError as exc:  # missing, not a regular file, unreadable
+            raise self.scene.error(spec.path + ("mask",), str(exc)) from None
         except OSError as exc:
             raise self.scene.error(spec.path + ("mask",), f"cannot read image {path} "
                                                           f"({exc})") from None

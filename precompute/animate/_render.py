@@ -82,10 +82,16 @@ def _background(plan):
         return bg
     from PIL import Image
 
+    from vsprite.errors import VspriteError
+    from vsprite.io import open_input
+
     path = p.scene.base_dir / bg
     try:
-        with Image.open(path) as img:
+        # A regular file only (not a FIFO or a device), read no further than its size.
+        with open_input(path, "an image file") as f, Image.open(f) as img:
             return np.asarray(img.convert("RGB"))
+    except VspriteError as exc:  # missing, not a regular file, unreadable
+        raise p.scene.error(("output", "background"), str(exc)) from None
     except (FileNotFoundError, OSError) as exc:
         raise p.scene.error(("output", "background"), f"cannot read image {path} ({exc})"
                             ) from None

@@ -228,12 +228,16 @@ def load_scene(path) -> Scene:
         The file is missing or not UTF-8, a TOML syntax error, or any invalid key,
         in one line with the file, line number and key.
     """
+    from vsprite.io import read_input
+
     path = Path(path)
+    # A regular file only (a FIFO would block, /dev/zero never end), read no
+    # further than its size: one line otherwise.
+    data = read_input(path, "a scene file (.toml)", missing="no such scene file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise VspriteError(f"{path}: no such scene file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        # Newlines as text mode reads them (read_text did): \r\n and \r become \n.
+        text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
+    except UnicodeDecodeError as exc:
         raise VspriteError(f"{path}: cannot read the scene file ({exc})") from None
     return parse_scene(text, str(path), base_dir=path.parent)
 

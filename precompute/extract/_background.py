@@ -69,8 +69,11 @@ def load_background_image(spec: BackgroundSpec, size) -> np.ndarray:
     """Read the plate of ``--background IMAGE`` and check it matches the footage."""
     from PIL import Image, UnidentifiedImageError
 
+    from vsprite.io import open_input
+
     try:
-        with Image.open(spec.path) as im:
+        # A regular file only (not a FIFO or a device), read no further than its size.
+        with open_input(spec.path, "a background image file") as f, Image.open(f) as im:
             rgb = np.asarray(im.convert("RGB"))
     except (UnidentifiedImageError, OSError) as exc:
         raise VspriteError(f"{spec.path}: background is not a readable image ({exc})") from None

@@ -1,7 +1,9 @@
 """Open footage: any video FFmpeg reads (PyAV), an animated GIF, or a folder of images.
 
 Every source streams: frames are decoded one at a time, so memory does not grow
-with the length of the clip. Frames are numbered from 0 in presentation order;
+with the length of the clip. Every pixel format becomes 8-bit RGB by its true
+range, or is refused in one line, and every frame fits a pixel budget checked
+before decoding (``_pixels``). Frames are numbered from 0 in presentation order;
 ``start``/``end`` (end exclusive) select a range, and the numbers a source yields
 stay those of the whole clip.
 """
@@ -17,6 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from vsprite.errors import VspriteError
+
+from ._pixels import check_frame_size, image_rgb, open_image, over_budget, quiet_pillow
+from ._pixels import video_rgb
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm"}
 DEFAULT_FPS = 30.0
@@ -117,8 +122,8 @@ class Footage:
     def _frames(self, select, threads="AUTO"):  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _check_frame(self, index, frame, name=None):
-        h, w = frame.shape[:2]
+    def _check_frame(self, index, size, name=None):
+        w, h = size
         if (w, h) != self.size:
             where = name or f"frame {index}"
             raise VspriteError(f"{self.path}: {where} is {w}x{h}, but the clip is "
@@ -159,6 +164,7 @@ class _VideoFootage(Footage):
             container.close()
         if size[0] <= 0 or size[1] <= 0:
             raise VspriteError(f"{path}: not a video file (video stream has no picture size)")
+        check_frame_size(path, *size)
         self._video_fps = video_fps
         super().__init__(Path(path), fps or video_fps, size, total, start, end)
 
@@ -223,12 +229,11 @@ class _VideoFootage(Footage):
 
     def _rgb(self, frame) -> np.ndarray:
         """A decoded frame as ``(H, W, 3)`` uint8 RGB at the clip's size."""
-        rgb = frame.to_ndarray(format="rgb24")
-        if (rgb.shape[1], rgb.shape[0]) != self.size:
-            # Mid-stream size change: scale to the first size.
-            rgb = frame.reformat(width=self.size[0], height=self.size[1],
-                                 format="rgb24").to_ndarray()
-        return rgb
+        if (frame.width, frame.height) != self.size:
+            # Mid-stream size change: scale to the first size (in the frame's own
+            # pixel format, so its depth converts as any frame's does).
+            frame = frame.reformat(width=self.size[0], height=self.size[1])
+        return video_rgb(frame, self.path)
 
     def _frames(self, select, threads="AUTO"):
         import av
@@ -265,13 +270,15 @@ class _GifFootage(Footage):
         from PIL import Image, UnidentifiedImageError
 
         try:
-            with Image.open(path) as im:
+            with quiet_pillow(), open_image(path) as im:
                 n = getattr(im, "n_frames", 1)
                 durations = []
                 for i in range(min(n, 50)):
                     im.seek(i)
                     durations.append(im.info.get("duration", 0) or 0)
                 size = im.size
+        except Image.DecompressionBombError:  # a frame larger than the GIF's screen
+            raise VspriteError(over_budget(path, None)) from None
         except (UnidentifiedImageError, OSError, EOFError) as exc:
             raise VspriteError(f"{path}: not a readable GIF ({exc})") from None
         ms = float(np.median([d for d in durations if d > 0])) if any(durations) else 0.0
@@ -279,15 +286,29 @@ class _GifFootage(Footage):
         super().__init__(Path(path), fps or gif_fps, size, n, start, end)
 
     def _frames(self, select, threads=None):
-        from PIL import Image
-
-        with Image.open(self.path) as im:
+        with quiet_pillow():
+            im = open_image(self.path)
+        with im:
             stop = self._total if self.end is None else min(self.end, self._total)
             for index in range(self.start, stop):
+                rgb = self._frame(im, index, select)
+                if rgb is not None:
+                    yield index, rgb
+
+    def _frame(self, im, index, select):
+        from PIL import Image
+
+        with quiet_pillow():  # never across a yield (see quiet_pillow)
+            try:
                 im.seek(index)  # Pillow composites GIF frames (disposal) as it seeks
-                if select is not None and not select(index):
-                    continue
-                yield index, np.asarray(im.convert("RGB"))
+            except Image.DecompressionBombError:
+                raise VspriteError(over_budget(self.path, None)) from None
+            except (OSError, EOFError) as exc:
+                raise VspriteError(f"{self.path}: not a readable GIF (frame {index}: "
+                                   f"{exc})") from None
+            if select is not None and not select(index):
+                return None
+            return image_rgb(im, self.path)
 
 
 def _natural_key(name: str):
@@ -298,8 +319,6 @@ class _FolderFootage(Footage):
     kind = "images"
 
     def __init__(self, path, start, end, fps):
-        from PIL import Image, UnidentifiedImageError
-
         files = sorted((p for p in Path(path).iterdir()
                         if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES),
                        key=lambda p: _natural_key(p.name))
@@ -307,27 +326,21 @@ class _FolderFootage(Footage):
             raise VspriteError(f"{path}: folder holds no images "
                                f"({', '.join(sorted(IMAGE_SUFFIXES))})")
         self._files = files
-        try:
-            with Image.open(files[0]) as im:
-                size = im.size
-        except (UnidentifiedImageError, OSError) as exc:
-            raise VspriteError(f"{files[0]}: not a readable image ({exc})") from None
+        with quiet_pillow(), open_image(files[0]) as im:  # the header only
+            size = im.size
         super().__init__(Path(path), fps or DEFAULT_FPS, size, len(files), start, end)
 
     def _frames(self, select, threads=None):
-        from PIL import Image, UnidentifiedImageError
-
         stop = len(self._files) if self.end is None else min(self.end, len(self._files))
         for index in range(self.start, stop):
             if select is not None and not select(index):
                 continue
             f = self._files[index]
-            try:
-                with Image.open(f) as im:
-                    rgb = np.asarray(im.convert("RGB"))
-            except (UnidentifiedImageError, OSError) as exc:
-                raise VspriteError(f"{f}: not a readable image ({exc})") from None
-            self._check_frame(index, rgb, name=f.name)
+            with quiet_pillow():  # never across the yield (see quiet_pillow)
+                with open_image(f) as im:
+                    # From the header: a frame of another size is not decoded.
+                    self._check_frame(index, im.size, name=f.name)
+                    rgb = image_rgb(im, f)
             yield index, rgb
 
 
@@ -393,6 +406,8 @@ def open_footage(path, start: int | None = None, end: int | None = None,
         raise VspriteError(f"--fps {fps}: must be positive")
     if not path.exists():
         raise VspriteError(f"{path}: no such file or folder")
+    from vsprite.io import check_input_file  # a FIFO would block, /dev/zero never end
+    check_input_file(path, "a video file, a GIF or a folder of images", folders=True)
     if path.is_dir():
         footage = _FolderFootage(path, start, end, fps)
     elif path.suffix.lower() == ".gif":

@@ -16,6 +16,8 @@ import time
 
 import pytest
 
+from vsprite.io._atomic import _write_marker
+
 VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 #: Enough files that deleting the old folder takes a noticeable time: the moment
 #: between "the old output starts to go" and "the new one is in place".
@@ -34,8 +36,7 @@ def _earlier_output(folder, n=OLD_FILES):
     names = [f"frame_{i:05d}.png" for i in range(n)]
     for name in names:
         (folder / name).write_bytes(b"old")
-    (folder / ".vsprite-output.json").write_text(json.dumps(
-        {"written_by": "vsprite", "kind": "png-frames", "files": names}))
+    _write_marker(folder, "png-frames")  # each file's size and SHA-256, as vsprite writes
     return set(os.listdir(folder))
 
 

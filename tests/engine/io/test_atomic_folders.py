@@ -3,6 +3,7 @@ deleted, stale temporaries of killed runs removed (only theirs), write failures 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -39,7 +40,10 @@ def test_a_png_folder_carries_a_marker_listing_what_vsprite_wrote(tmp_path):
     _write_frames(tmp_path / "frames", 3)
     marker = json.loads((tmp_path / "frames" / MARKER).read_text())
     assert marker["written_by"] == "vsprite" and marker["kind"] == "png-frames"
-    assert marker["files"] == [f"frame_{i:05d}.png" for i in range(3)]
+    assert sorted(marker["files"]) == [f"frame_{i:05d}.png" for i in range(3)]
+    for name, record in marker["files"].items():  # each with its size and SHA-256
+        data = (tmp_path / "frames" / name).read_bytes()
+        assert record == {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
 
 
 def test_an_earlier_vsprite_folder_is_replaced_whole(tmp_path):

@@ -117,7 +117,7 @@ class Player:
         #: ``vsprite play --hud`` (default), ``vsprite render --hud`` (off by default).
         self.hud = True
         if foreground is not None:
-            foreground_for(bundle, foreground)  # checked now, not when drawing starts
+            foreground_for(self.bundle, foreground)  # checked now, not when drawing starts
 
     # -- scene --------------------------------------------------------------------
     def make_camera(self, size) -> Camera:

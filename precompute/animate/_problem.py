@@ -208,25 +208,20 @@ class Problem:
         return allowed
 
     def _load_mask(self, spec):
-        from PIL import Image
-
-        from vsprite.io import open_input
+        from vsprite.io import image_alpha, image_grey, open_image, open_input, quiet_pillow
 
         o = spec.options
         path = self.scene.base_dir / o["mask"]
         try:
-            # A regular file only (not a FIFO or a device), read no further than its size.
+            # A regular file only (not a FIFO or a device), read no further than its
+            # size, within the pixel budget, 16-bit grey by its true range.
             with open_input(path, "an image file", missing="no such image") as f, \
-                    Image.open(f) as img:
-                if img.mode in ("RGBA", "LA") or "transparency" in img.info:
-                    arr = np.asarray(img.convert("RGBA"))[..., 3]
-                else:
-                    arr = np.asarray(img.convert("L"))
-        except VspriteError as exc:  # missing, not a regular file, unreadable
+                    quiet_pillow(), open_image(f, path) as img:
+                arr = image_alpha(img, path)  # transparency marks the area where there is any
+                if arr is None:
+                    arr = image_grey(img, path)
+        except VspriteError as exc:  # missing, not a regular file, unreadable, too large
             raise self.scene.error(spec.path + ("mask",), str(exc)) from None
-        except OSError as exc:
-            raise self.scene.error(spec.path + ("mask",), f"cannot read image {path} "
-                                                          f"({exc})") from None
         mask = arr >= 128
         if not mask.any():
             raise self.scene.error(spec.path + ("mask",), f"{path} marks no area (every "

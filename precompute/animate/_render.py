@@ -80,21 +80,15 @@ def _background(plan):
         return "plate"
     if isinstance(bg, tuple):
         return bg
-    from PIL import Image
-
     from vsprite.errors import VspriteError
-    from vsprite.io import open_input
+    from vsprite.io import read_image
 
     path = p.scene.base_dir / bg
     try:
-        # A regular file only (not a FIFO or a device), read no further than its size.
-        with open_input(path, "an image file") as f, Image.open(f) as img:
-            return np.asarray(img.convert("RGB"))
-    except VspriteError as exc:  # missing, not a regular file, unreadable
+        # A regular file only, within the pixel budget, 16-bit samples by their high byte.
+        return read_image(path, "an image file")
+    except VspriteError as exc:  # missing, not a regular file, unreadable, too large
         raise p.scene.error(("output", "background"), str(exc)) from None
-    except (FileNotFoundError, OSError) as exc:
-        raise p.scene.error(("output", "background"), f"cannot read image {path} ({exc})"
-                            ) from None
 
 
 def frame_schedule(plan, fps: float | None = None):

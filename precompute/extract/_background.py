@@ -66,17 +66,14 @@ def parse_background(text) -> BackgroundSpec:
 
 
 def load_background_image(spec: BackgroundSpec, size) -> np.ndarray:
-    """Read the plate of ``--background IMAGE`` and check it matches the footage."""
-    from PIL import Image, UnidentifiedImageError
+    """Read the plate of ``--background IMAGE`` and check it matches the footage.
 
-    from vsprite.io import open_input
+    Read as footage is (``vsprite.io.read_image``): a regular file only, within
+    the pixel budget, 16-bit samples by their high byte; else one line.
+    """
+    from vsprite.io import read_image
 
-    try:
-        # A regular file only (not a FIFO or a device), read no further than its size.
-        with open_input(spec.path, "a background image file") as f, Image.open(f) as im:
-            rgb = np.asarray(im.convert("RGB"))
-    except (UnidentifiedImageError, OSError) as exc:
-        raise VspriteError(f"{spec.path}: background is not a readable image ({exc})") from None
+    rgb = read_image(spec.path, "a background image file")
     h, w = rgb.shape[:2]
     if (w, h) != tuple(size):
         raise VspriteError(f"{spec.path}: background image is {w}x{h}, but the footage is "

@@ -20,75 +20,42 @@ header (``Image.open`` reads only that) and videos from their stream, before
 any decoding. Pillow's own warnings are silenced while it reads footage
 (:func:`quiet_pillow`), and its decompression-bomb error becomes the budget's
 line.
+
+The rules for images are those of every image a user gives vsprite, shared
+with the engine (``vsprite.io``: a background plate, a mask); this module adds
+the footage's wording, a TIFF's layout named when Pillow cannot read it, and
+video pixel formats.
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import os
-import re
 import struct
-import warnings
 
 import numpy as np
 
 from vsprite.errors import VspriteError
+from vsprite.io import IMAGE_PIXEL_BUDGET, ImageWords, check_image_size, image_over_budget
+from vsprite.io import image_rgb as _image_rgb
+from vsprite.io import open_image as _open_image
+from vsprite.io import quiet_pillow  # noqa: F401  (the footage's readers take it from here)
 
 #: Pixels in one footage frame, at most: 8K UHD (7680x4320, 33 MP) fits. A
 #: larger frame is refused from its header before it is decoded; the work
 #: (extraction samples, texture's whole clip in memory) grows with it.
-MAX_FRAME_PIXELS = 40_000_000
+MAX_FRAME_PIXELS = IMAGE_PIXEL_BUDGET
 
-_FIX = "downscale the footage first (e.g. ffmpeg -i IN -vf scale=1920:-2 OUT)"
-
-#: Pillow modes that Pillow's own convert("RGB") turns into RGB by their true range.
-_AS_PILLOW = {"1", "L", "P", "RGB", "RGBA", "RGBX", "RGBa", "LA", "PA", "CMYK", "YCbCr"}
-#: Pillow modes of unsigned 16-bit grey.
-_SIXTEEN = {"I;16", "I;16L", "I;16B", "I;16N"}
-#: What the refused Pillow modes hold, for the message.
-_MODE_NAMES = {"F": "32-bit float samples", "I": "32-bit integer samples",
-               "LAB": "CIELab colour", "HSV": "HSV colour", "I;16S": "signed 16-bit samples"}
 _SAVE_AS = "save the frames as 8- or 16-bit grey or RGB PNG"
 
 
 def over_budget(path, size) -> str:
     """The one line for a frame of ``size = (w, h)`` (None: unknown) over the budget."""
-    mp = MAX_FRAME_PIXELS // 1_000_000
-    what = f"{size[0]}x{size[1]} pixels is" if size else "the image is"
-    return f"{path}: {what} over the {mp}-megapixel budget of a footage frame; {_FIX}"
+    return image_over_budget(path, size, FOOTAGE_WORDS)
 
 
 def check_frame_size(path, width: int, height: int) -> None:
     """Refuse a frame of ``width`` x ``height`` over :data:`MAX_FRAME_PIXELS`."""
-    if int(width) * int(height) > MAX_FRAME_PIXELS:
-        raise VspriteError(over_budget(path, (int(width), int(height))))
-
-
-#: A warnings filter that ignores what Pillow's own modules warn (EXIF, TIFF tags,
-#: palettes, decompression bombs): their warnings name the module they come from.
-_PILLOW_QUIET = ("ignore", None, Warning, re.compile(r"PIL(\.|\Z)"), 0)
-
-
-@contextlib.contextmanager
-def quiet_pillow():
-    """Silence Pillow's own warnings while it reads a frame.
-
-    Hold it around synchronous calls only, never across a ``yield``. It adds one
-    filter in front of the process's and removes that filter again, rather than
-    restoring a snapshot as ``warnings.catch_warnings`` does: frames decode in a
-    background thread, and a snapshot restored there could undo another thread's
-    filters. Should another thread's ``catch_warnings`` restore a snapshot taken
-    while this filter stood, all it keeps is this filter, which hides only Pillow.
-    """
-    warnings.filters.insert(0, _PILLOW_QUIET)
-    try:
-        yield
-    finally:
-        try:
-            warnings.filters.remove(_PILLOW_QUIET)
-        except ValueError:  # another thread's catch_warnings swapped the list meanwhile
-            pass
+    check_image_size(path, width, height, FOOTAGE_WORDS)
 
 
 def open_image(path):
@@ -96,20 +63,7 @@ def open_image(path):
 
     Call inside :func:`quiet_pillow`. Raises VspriteError with one line.
     """
-    from PIL import Image
-
-    try:
-        im = Image.open(path)
-    except Image.DecompressionBombError:
-        raise VspriteError(over_budget(path, _header_size(path))) from None
-    except (OSError, SyntaxError, ValueError, EOFError, struct.error) as exc:
-        raise VspriteError(_unreadable(path, exc)) from None
-    try:
-        check_frame_size(path, *im.size)
-    except VspriteError:
-        im.close()
-        raise
-    return im
+    return _open_image(path, path, FOOTAGE_WORDS)
 
 
 def read_image(path) -> np.ndarray:
@@ -127,98 +81,7 @@ def image_rgb(im, path) -> np.ndarray:
 
     Call inside :func:`quiet_pillow`; ``path`` names the file in messages.
     """
-    from PIL import Image
-
-    mode = im.mode
-    try:
-        if mode in _AS_PILLOW:  # alpha and a transparent colour are dropped
-            return np.asarray(im.convert("RGB"))
-        if mode in _SIXTEEN or (mode == "I" and _int_is_sixteen_bit(im)):
-            inverted = _tiff_min_is_white(im)
-            grey = np.asarray(im)
-            if mode == "I":
-                grey = np.clip(grey, 0, 65535)
-            grey = (grey.astype(np.uint16) >> 8).astype(np.uint8)
-            if inverted:
-                grey = 255 - grey
-            return np.repeat(grey[..., None], 3, axis=2)
-    except Image.DecompressionBombError:  # a TIFF tile larger than the image
-        raise VspriteError(over_budget(path, None)) from None
-    except (OSError, SyntaxError, ValueError, EOFError, struct.error) as exc:
-        raise VspriteError(_unreadable(path, exc)) from None
-    if mode == "I" and _tiff_tag(im, 339) == (2,) and _tiff_tag(im, 258) == (16,):
-        what = _MODE_NAMES["I;16S"]
-    else:
-        what = _MODE_NAMES.get(mode, "samples")
-    raise VspriteError(f"{path}: Pillow mode {mode} ({what}) is not a footage format, no range "
-                       f"to 8-bit RGB is known for it; {_SAVE_AS}")
-
-
-def _int_is_sixteen_bit(im) -> bool:
-    """Whether a mode "I" image holds unsigned 16-bit grey.
-
-    Older Pillow opens 16-bit grey PNGs as "I"; Pillow scales 16-bit PGMs (any
-    maxval over 255) to 0..65535 in "I"; a TIFF says so in its tags.
-    """
-    if im.format in ("PNG", "PPM"):
-        return True
-    return (im.format == "TIFF" and _tiff_tag(im, 258) == (16,)
-            and _tiff_tag(im, 339) in (None, (1,)))
-
-
-def _tiff_tag(im, tag):
-    values = getattr(im, "tag_v2", {}).get(tag) if im.format == "TIFF" else None
-    if values is None:
-        return None
-    return tuple(values) if isinstance(values, (tuple, list)) else (values,)
-
-
-def _tiff_min_is_white(im) -> bool:
-    """A 16-bit grey TIFF stored white-is-zero, which Pillow reads uninverted."""
-    if _tiff_tag(im, 262) != (0,):
-        return False
-    tiles = getattr(im, "tile", None) or []
-    rawmode = tiles[0][3] if tiles else None
-    if isinstance(rawmode, tuple):
-        rawmode = rawmode[0]
-    return rawmode in _SIXTEEN
-
-
-def _unreadable(path, exc) -> str:
-    reason = " ".join(str(exc).split()) or type(exc).__name__
-    kind = _tiff_kind(path)
-    if kind:
-        return f"{path}: not a readable image ({kind}, which Pillow cannot read: {reason}); " \
-               f"{_SAVE_AS}"
-    return f"{path}: not a readable image ({reason})"
-
-
-def _header_size(path):
-    """An image's size from its header, without Pillow's decompression-bomb check.
-
-    Used only once ``Image.open`` refused the image as a bomb, to say how large
-    it is. Identifies the format as ``Image.open`` does; None when that fails.
-    """
-    from PIL import Image
-
-    Image.init()
-    try:
-        with open(path, "rb") as fp:
-            prefix = fp.read(16)
-            for fmt in list(Image.ID):
-                factory, accept = Image.OPEN[fmt]
-                if accept is not None:
-                    verdict = accept(prefix)
-                    if not verdict or isinstance(verdict, (str, bytes)):
-                        continue
-                fp.seek(0)
-                try:
-                    return tuple(factory(fp, os.fspath(path)).size)
-                except Exception:  # this plugin does not read it: try the next
-                    continue
-    except OSError:
-        pass
-    return None
+    return _image_rgb(im, path, FOOTAGE_WORDS)
 
 
 _PHOTOMETRIC = {0: "grey", 1: "grey", 2: "RGB", 3: "palette", 4: "mask", 5: "CMYK",
@@ -272,6 +135,13 @@ def _tiff_kind(path):
     known = {1, 2, 3, 4, 5, 7, 8, 32773, 32946}
     tail = "" if compression in known else f", compression {compression}"
     return f"{depth} {fmt}{colour} TIFF{tail}"
+
+
+#: How the one-line messages name a frame of footage and its fixes.
+FOOTAGE_WORDS = ImageWords(
+    what="a footage frame",
+    downscale="downscale the footage first (e.g. ffmpeg -i IN -vf scale=1920:-2 OUT)",
+    save_as=_SAVE_AS, describe=_tiff_kind)
 
 
 @functools.lru_cache(maxsize=None)

@@ -10,10 +10,10 @@ import struct
 import subprocess
 import sys
 import warnings
-import zlib
 
 import numpy as np
 import pytest
+from crafted_images import header_png
 from PIL import Image
 
 from vsprite.errors import VspriteError
@@ -22,27 +22,6 @@ from vsprite.precompute.footage._pixels import MAX_FRAME_PIXELS, check_frame_siz
 
 #: Just over the budget: the smallest square above it.
 JUST_OVER = math.isqrt(MAX_FRAME_PIXELS) + 1
-
-
-def _chunk(kind: bytes, data: bytes) -> bytes:
-    return (struct.pack(">I", len(data)) + kind + data
-            + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
-
-
-def header_png(path, width, height, rows=None):
-    """A grey 8-bit PNG whose IHDR says ``width`` x ``height`` (correct CRCs).
-
-    ``rows``: how many rows of zeros its IDAT holds (all: a valid image, which
-    compresses to a few kB; default 1, a header with a token of data).
-    """
-    rows = 1 if rows is None else rows
-    raw = zlib.compressobj(9)
-    line = b"\0" * (width + 1)
-    idat = b"".join(raw.compress(line) for _ in range(rows)) + raw.flush()
-    path.write_bytes(b"\x89PNG\r\n\x1a\n"
-                     + _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
-                     + _chunk(b"IDAT", idat) + _chunk(b"IEND", b""))
-    return path
 
 
 def _folder(tmp_path, width, height, rows=None):

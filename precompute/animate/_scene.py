@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vsprite.errors import VspriteError
+from vsprite.limits import SEED, Limit
 
 from ._curves import CURVES, on_curve_count
 from ._toml_lines import format_path, key_lines, line_of
@@ -80,6 +81,24 @@ class ConstraintSpec:
     @property
     def label(self) -> str:
         return self.name or f"{self.type}#{self.index}"
+
+
+#: The limits of each number in ``[search]``, the same as ``vsprite animate``'s
+#: options that override them (which read them from here).
+SEARCH_LIMITS = {
+    "beam_width": Limit(1, 4096, integer=True),
+    "iterations": Limit(0, 10**7, integer=True),
+    "turn": Limit(1, 10**6, integer=True),
+    "patience": Limit(1, 10**7, integer=True),
+    "time_budget": Limit(0, 86400, low_open=True),
+    "seed": SEED,
+    "table_size": Limit(2, 4096, integer=True),
+    "samples": Limit(1, 100000, integer=True),
+}
+#: A scene file is a page of text: larger is not a scene, and nested deeper than
+#: this it would make the TOML parser recurse until Python's stack runs out.
+MAX_SCENE_BYTES = 1 << 20
+MAX_SCENE_NESTING = 32
 
 
 @dataclass
@@ -202,7 +221,48 @@ def _error(file, lines, path, message) -> VspriteError:
     return VspriteError(f"{where}: {key}: {message}" if key else f"{where}: {message}")
 
 
+def _check_nesting(text: str, file: str) -> None:
+    """Refuse arrays and inline tables nested deeper than :data:`MAX_SCENE_NESTING`,
+    before ``tomllib`` (which recurses once per level) sees them. Brackets inside
+    strings and comments do not count."""
+    depth = line = 0
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line += 1
+        elif c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        elif c in "\"'":
+            quote = text[i:i + 3] if text.startswith(c * 3, i) else c
+            j = i + len(quote)
+            while j < n and not text.startswith(quote, j):
+                if c == '"' and text[j] == "\\":
+                    j += 1  # an escaped character, a quote included
+                elif len(quote) == 1 and text[j] == "\n":
+                    break  # an unclosed one-line string: tomllib says so
+                line += text[j] == "\n"
+                j += 1
+            i = j + len(quote)
+            continue
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_SCENE_NESTING:
+                raise VspriteError(f"{file}:{line + 1}: arrays or inline tables nested more "
+                                   f"than {MAX_SCENE_NESTING} deep; a scene needs a few "
+                                   f"levels")
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+        i += 1
+
+
 def _load_toml(text: str, file: str) -> dict:
+    if len(text) > MAX_SCENE_BYTES:
+        raise VspriteError(f"{file}: {len(text)} characters is more than a scene file's "
+                           f"{MAX_SCENE_BYTES}")
+    _check_nesting(text, file)
     try:
         import tomllib
     except ImportError:  # Python 3.10
@@ -233,7 +293,8 @@ def load_scene(path) -> Scene:
     path = Path(path)
     # A regular file only (a FIFO would block, /dev/zero never end), read no
     # further than its size: one line otherwise.
-    data = read_input(path, "a scene file (.toml)", missing="no such scene file")
+    data = read_input(path, "a scene file (.toml)", missing="no such scene file",
+                      limit=MAX_SCENE_BYTES)
     try:
         # Newlines as text mode reads them (read_text did): \r\n and \r become \n.
         text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
@@ -316,6 +377,11 @@ class _Reader:
         if hi is not None and v > hi:
             raise self.error(path, f"must be <= {hi}, got {v!r}")
         return int(v) if integer else float(v)
+
+    def limited(self, table, path, default, limit: Limit):
+        """:meth:`number` inside ``limit`` (see :mod:`vsprite.limits`)."""
+        return self.number(table, path, default, lo=limit.low, hi=limit.high,
+                           integer=limit.integer, lo_open=limit.low_open)
 
     def boolean(self, table, path, default):
         v = table.get(path[-1], default)
@@ -453,19 +519,10 @@ def _parse_search(r: _Reader, t: dict) -> SearchSettings:
     p = ("search",)
     d = SearchSettings()
     r.only(t, p, tuple(d.__dataclass_fields__))
-    return SearchSettings(
-        method=r.choice(t, p + ("method",), SEARCH_METHODS, d.method),
-        beam_width=r.number(t, p + ("beam_width",), d.beam_width, lo=1, hi=100000,
-                            integer=True),
-        iterations=r.number(t, p + ("iterations",), d.iterations, lo=0, integer=True),
-        turn=r.number(t, p + ("turn",), d.turn, lo=1, integer=True),
-        patience=r.number(t, p + ("patience",), d.patience, lo=1, integer=True),
-        time_budget=r.number(t, p + ("time_budget",), d.time_budget, lo=0, lo_open=True),
-        seed=r.number(t, p + ("seed",), d.seed, lo=0, integer=True),
-        table_size=r.number(t, p + ("table_size",), d.table_size, lo=2, hi=4096,
-                            integer=True),
-        samples=r.number(t, p + ("samples",), d.samples, lo=1, hi=100000, integer=True),
-    )
+    numbers = {key: r.limited(t, p + (key,), getattr(d, key), limit)
+               for key, limit in SEARCH_LIMITS.items()}
+    return SearchSettings(method=r.choice(t, p + ("method",), SEARCH_METHODS, d.method),
+                          **numbers)
 
 
 def _parse_sprites(r: _Reader, doc: dict) -> list[SpriteSpec]:

@@ -5,7 +5,9 @@ with the length of the clip. Every pixel format becomes 8-bit RGB by its true
 range, or is refused in one line, and every frame fits a pixel budget checked
 before decoding (``_pixels``). Frames are numbered from 0 in presentation order;
 ``start``/``end`` (end exclusive) select a range, and the numbers a source yields
-stay those of the whole clip.
+stay those of the whole clip. A variable-frame-rate video is numbered by the
+ticks of a constant rate (``_timing``), and a file cut short yields its complete
+frames; both are said in a note on stderr when the footage is opened.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from vsprite.errors import VspriteError
 
 from ._pixels import check_frame_size, image_rgb, open_image, over_budget, quiet_pillow
 from ._pixels import video_rgb
+from ._scan import mp4_index_missing, scan_video
+from ._timing import constant_rate_for, judge, resample, resampled_note
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm"}
 DEFAULT_FPS = 30.0
@@ -46,13 +50,17 @@ class Footage:
         One past the last frame of the range, if given.
     frame_count : int or None
         Number of frames in the range: exact for image folders and GIFs, the
-        container's estimate for videos, None when unknown.
+        container's estimate for videos (exact for a file cut short and for a
+        resampled variable-rate video), None when unknown.
 
     Iterating yields ``(index, frame)`` with ``frame`` an ``(H, W, 3)`` uint8 RGB
     array that the caller may keep. Each iteration decodes the clip afresh.
     """
 
     kind = "footage"
+    #: One-line notes about the input (a file cut short, a variable frame rate),
+    #: shown on stderr once when the footage is opened.
+    notes: tuple = ()
 
     def __init__(self, path: Path, fps: float, size: tuple[int, int], total: int | None,
                  start: int, end: int | None):
@@ -146,6 +154,11 @@ class _VideoFootage(Footage):
             raise VspriteError(f"{path}: video has no frames (the file ends before the "
                                f"first one)") from None
         except av.error.FFmpegError as exc:
+            if mp4_index_missing(path):
+                raise VspriteError(f"{path}: the file ends early: its index (the MP4 'moov' "
+                                   f"box, written after the frames) is missing, so no frame "
+                                   f"can be read (a copy cut short, or a recording never "
+                                   f"finished?)") from None
             raise VspriteError(f"{path}: not a video file (FFmpeg cannot read it: "
                                f"{_ffmpeg_reason(exc)})") from None
         try:
@@ -165,8 +178,46 @@ class _VideoFootage(Footage):
         if size[0] <= 0 or size[1] <= 0:
             raise VspriteError(f"{path}: not a video file (video stream has no picture size)")
         check_frame_size(path, *size)
+        self.notes = []
+        scan = scan_video(path)
+        # Cut short: the reader yields the complete frames and says so; the
+        # declared count would promise frames that are not there.
+        self._cut_short = scan.cut_short
+        if scan.cut_short:
+            if scan.readable < 2:  # one frame is a picture, not footage
+                raise VspriteError(f"{path}: the file ends early: {scan.readable} of "
+                                   f"{scan.declared} declared frames can be read, too few to "
+                                   f"use (a copy cut short?)")
+            total = scan.readable
+            self.notes.append(f"{path}: the file ends early: {scan.readable} of "
+                              f"{scan.declared} declared frames read; the rest is missing "
+                              f"(a copy cut short?)")
+        # Variable rate: frame numbers become ticks of a constant rate (_timing).
+        self._resampling = None
+        if scan.times is not None and len(scan.times) == scan.readable:
+            verdict = judge(scan.times)
+            if verdict.variable:
+                plan = resample(scan.times, constant_rate_for(scan.times))
+                self._resampling = plan
+                self._times = scan.times
+                video_fps, total = plan.fps, plan.frame_count
+                self.notes.append(resampled_note(path, verdict, plan))
+        self._damage_told = False
         self._video_fps = video_fps
         super().__init__(Path(path), fps or video_fps, size, total, start, end)
+
+    def _in_range(self, index: int) -> bool:
+        # Past the last complete frame of a file cut short there is no frame.
+        return super()._in_range(index) and not (self._cut_short and index >= self._total)
+
+    def _told_damage(self, index: int, exc) -> None:
+        """Say once that decoding stopped early: never silently fewer frames."""
+        if not self._damage_told:
+            self._damage_told = True
+            from vsprite.io import note
+
+            note(f"{self.path}: the video is damaged after frame {index}; reading stopped "
+                 f"there ({_ffmpeg_reason(exc)})")
 
     def _index_of(self, stream, pts) -> int:
         t0 = stream.start_time or 0
@@ -175,6 +226,9 @@ class _VideoFootage(Footage):
     def sample(self, count: int):
         import av
 
+        if self._resampling is not None:
+            # Keyframes are source frames; the even spread is over output ticks.
+            return super().sample(count)
         container = av.open(os.fspath(self.path))
         try:
             stream = container.streams.video[0]
@@ -207,7 +261,7 @@ class _VideoFootage(Footage):
             _use_threads(stream, "AUTO", extra=0)
             stream.codec_context.skip_frame = mode
             target = 0
-            for frame in container.decode(stream):
+            for frame in _decoded(container, stream):
                 if frame.pts is None:
                     continue
                 index = self._index_of(stream, frame.pts)
@@ -242,25 +296,72 @@ class _VideoFootage(Footage):
         try:
             stream = container.streams.video[0]
             _use_threads(stream, threads, extra=_PASS_EXTRA_THREADS)
-            index = -1
+            # The number of the last frame decoded, selected or not.
+            reached = [-1]
+            numbered = (self._resampled(stream, select, reached)
+                        if self._resampling is not None else self._in_order(select, reached))
             try:
-                for frame in container.decode(stream):
-                    index += 1
-                    if index < self.start:
-                        continue
-                    if self.end is not None and index >= self.end:
-                        break
-                    if select is not None and not select(index):
-                        continue
-                    yield index, self._rgb(frame)
+                yield from numbered(_decoded(container, stream))
             except av.error.FFmpegError as exc:
-                if index < max(self.start, 0):
+                if reached[0] < max(self.start, 0):
                     raise VspriteError(f"{self.path}: cannot decode video "
                                        f"({_ffmpeg_reason(exc)})") from None
-                # A damaged tail: keep what decoded, like most players.
+                # A damaged tail: keep what decoded, like most players, and say so.
+                self._told_damage(reached[0], exc)
                 return
         finally:
             container.close()
+
+    def _in_order(self, select, reached):
+        """Number decoded frames 0, 1, 2... (a constant rate)."""
+        def number(decoded):
+            index = -1
+            for frame in decoded:
+                index += 1
+                reached[0] = index
+                if index < self.start:
+                    continue
+                if self.end is not None and index >= self.end:
+                    break
+                if select is not None and not select(index):
+                    continue
+                yield index, self._rgb(frame)
+        return number
+
+    def _resampled(self, stream, select, reached):
+        """Number decoded frames by the constant-rate ticks that show them: a frame
+        may give several numbers (repeated) or none (dropped)."""
+        plan, times = self._resampling, self._times
+        t0, base = stream.start_time or 0, float(stream.time_base)
+
+        def number(decoded):
+            source = -1
+            for frame in decoded:
+                source += 1
+                if frame.pts is not None:  # by time: robust to a frame that failed
+                    t = float(frame.pts - t0) * base
+                    j = int(np.searchsorted(times, t))
+                    source = min((k for k in (j - 1, j) if 0 <= k < len(times)),
+                                 key=lambda k: abs(times[k] - t))
+                shown = plan.outputs_of(source)
+                if self.end is not None and shown.start >= self.end:
+                    break
+                reached[0] = max(reached[0], shown.stop - 1)
+                ticks = [k for k in shown if self._in_range(k) and (select is None or select(k))]
+                rgb = self._rgb(frame) if ticks else None
+                for n, k in enumerate(ticks):
+                    yield k, rgb if n == 0 else rgb.copy()  # the caller may keep each
+        return number
+
+
+def _decoded(container, stream):
+    """Decoded frames of ``stream`` in presentation order, without the packets
+    FFmpeg flags corrupt: the last frame of a file cut short is such a packet,
+    and showing half a frame (or failing on it) would be worse than leaving it."""
+    for packet in container.demux(stream):
+        if packet.is_corrupt:
+            continue
+        yield from packet.decode()
 
 
 class _GifFootage(Footage):
@@ -430,7 +531,22 @@ def open_footage(path, start: int | None = None, end: int | None = None,
                                + (f" (the clip has {footage._total} frames)"
                                   if footage._total else ""))
         raise VspriteError(f"{path}: video has no frames")
+    _tell(getattr(footage, "notes", ()))
     return footage
+
+
+#: Notes already shown: a command opens its footage more than once
+#: (``--start 12.5`` reads the rate first), and each note is said once.
+_told: set = set()
+
+
+def _tell(notes) -> None:
+    from vsprite.io import note
+
+    for line in notes:
+        if line not in _told:
+            _told.add(line)
+            note(line)
 
 
 class _Stop:

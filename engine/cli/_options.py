@@ -49,17 +49,14 @@ _creature_scale = number_or_word("fit", bounded(0, 100, low_open=True, name="sca
 
 
 def _read_mask(path):
-    """``--foreground``: the mask image as an (H, W) uint8 array (one line if unreadable)."""
-    import numpy as np
-    from PIL import Image, UnidentifiedImageError
+    """``--foreground``: the mask image as an (H, W) uint8 array (one line if unreadable).
 
-    from ..errors import VspriteError
+    A regular file only (not a FIFO or a device), read no further than its size,
+    within the pixel budget, grey by its true range (16-bit by its high byte).
+    """
+    from ..io import read_image
 
-    try:
-        with Image.open(path) as img:
-            return np.asarray(img.convert("L"))
-    except (OSError, UnidentifiedImageError, ValueError) as exc:
-        raise VspriteError(f"{path}: cannot read the foreground mask ({exc})") from None
+    return read_image(path, "a mask image file (PNG)", grey=True)
 
 
 def bundle_paths(args) -> list:

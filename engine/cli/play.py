@@ -51,7 +51,10 @@ def run(args):
     from ..io import output_kind
     from .conventions import output_dir, result
     from ._options import bundle_inputs, bundle_paths, make_player, render_clip
+    from .stdout import refuse_stdout
 
+    refuse_stdout("--fallback-output", args.fallback_output, "the clip of a machine without "
+                  "a display (vsprite render -o - streams one)")
     if args.fallback_output is None:
         args.fallback_output = str(output_dir() / "vsprite-play.mp4")
     folder = output_kind(args.fallback_output) == "png"

@@ -6,9 +6,11 @@ HELP = "render a bundle headless to mp4, GIF or a folder of PNGs"
 DESCRIPTION = """\
 Render the demo tank headless (no window needed) to a video file. The output
 format follows the name: .mp4 (or .mov .mkv .webm .avi), .gif, or a folder name
-for numbered PNGs. Mouse and keyboard control are played by a seeded script.
+for numbered PNGs; -o - streams a fragmented MP4 to standard output. Mouse and
+keyboard control are played by a seeded script.
 
-example:  vsprite render --control flock --count 200 --frames 300 -o school.mp4
+examples:  vsprite render --control flock --count 200 --frames 300 -o school.mp4
+           vsprite render --frames 300 -o - | ffplay -
 """
 
 
@@ -22,8 +24,9 @@ def register(subparsers):
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scene_options(p, default_control="flock")
     p.add_argument("-o", "--output", default=None,
-                   help="output .mp4, .gif or folder (default: ./BUNDLE.mp4, named after "
-                        "the bundle: ./fish.mp4 for the default)")
+                   help="output .mp4, .gif or folder, or - for an MP4 stream on standard "
+                        "output (default: ./BUNDLE.mp4, named after the bundle: ./fish.mp4 "
+                        "for the default)")
     p.add_argument("--hud", action=argparse.BooleanOptionalAction, default=False,
                    help="draw the fps / sprites / controller readout into the video "
                         "(default: off, a clean picture)")
@@ -36,19 +39,19 @@ def register(subparsers):
 
 
 def run(args):
-    from ..io import check_inputs_and_outputs, check_output_path
     from ..io import output_kind
-    from .conventions import derived_output, result
+    from .conventions import derived_output
     from ._options import bundle_inputs, bundle_path, make_player, render_clip
+    from .stdout import check_output, result_line, shown
 
     if args.output is None:
         args.output = str(derived_output(bundle_path(args), ".mp4", here=True))
-    folder = output_kind(args.output) == "png"
-    check_inputs_and_outputs(bundle_inputs(args), {"-o": args.output},
-                             folders=("-o",) if folder else ())
-    check_output_path(args.output, directory=folder)
+    # -o -: a fragmented MP4 on standard output
+    check_output(bundle_inputs(args), args.output, "the video",
+                 folder=output_kind(args.output) == "png")
     player = make_player(args)
     player.hud = args.hud
-    path = render_clip(player, args.output, args.frames, fps=args.fps)
-    result(f"wrote {path} ({args.frames} frames, {args.size[0]}x{args.size[1]})")
+    render_clip(player, args.output, args.frames, fps=args.fps)
+    result_line(f"wrote {shown(args.output)} ({args.frames} frames, "
+                f"{args.size[0]}x{args.size[1]})", args.output)
     return 0

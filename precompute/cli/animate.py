@@ -32,12 +32,14 @@ def register(subparsers):
     p.add_argument("scene", help="scene file (.toml)")
     p.add_argument("-o", "--output", metavar="OUT",
                    help="rendered animation: .mp4 (or .mov/.mkv/.webm), .gif, or a folder "
-                        "for PNG frames (default, unless --plan or --report is given: "
-                        "./SCENE.mp4, named after the scene file)")
+                        "for PNG frames; - streams an MP4 to standard output (default, "
+                        "unless --plan or --report is given: ./SCENE.mp4, named after the "
+                        "scene file)")
     p.add_argument("--plan", metavar="JSON",
                    help="also write each sprite's chosen sequence and positions")
     p.add_argument("--report", action="store_true",
-                   help="print the cost breakdown per constraint and per sprite")
+                   help="print the cost breakdown per constraint and per sprite (on "
+                        "stderr with -o -)")
     group = p.add_argument_group("search (override the scene's [search] table)")
     group.add_argument("--seed", type=seed, help="random seed")
     group.add_argument("--beam-width", type=bounded(1, 4096, integer=True), metavar="B",
@@ -84,15 +86,18 @@ def run(args):
     from vsprite.io import output_kind
     from vsprite.precompute.animate import build_problem, load_scene, plan_scene, render_plan
 
-    from vsprite.cli.conventions import bundle_file, derived_output, result
+    from vsprite.cli.stdout import check_output, is_stdout, refuse_stdout, result_line, shown
+    from vsprite.cli.conventions import bundle_file, derived_output
 
+    refuse_stdout("--plan", args.plan, "the plan")
     if not (args.output or args.plan or args.report):
         args.output = str(derived_output(args.scene, ".mp4", here=True))
     overrides = _overrides(args)
     bundle_path = bundle_file(args.bundle)
     folder = bool(args.output) and output_kind(args.output) == "png"
+    stream = is_stdout(args.output)  # -o -: a fragmented MP4 on standard output
     inputs = {"BUNDLE": bundle_path, "SCENE": args.scene}
-    outputs = {"-o": args.output, "--plan": args.plan}
+    outputs = {"-o": None if stream else args.output, "--plan": args.plan}
     check_inputs_and_outputs(inputs, outputs, folders=("-o",) if folder else ())
     scene = load_scene(args.scene)
     # The images the scene names (a background, masks) are inputs too.
@@ -101,8 +106,7 @@ def run(args):
         scene.output = replace(scene.output, fps=args.fps or scene.output.fps,
                                size=args.size or scene.output.size)
     if args.output:
-        kind = output_kind(args.output)
-        check_output_path(args.output, directory=(kind == "png"))
+        check_output({}, args.output, "the video", folder=folder)
     if args.plan:
         check_output_path(args.plan)
     bundle = load_bundle(bundle_path)
@@ -116,13 +120,13 @@ def run(args):
         with atomic_output(args.plan) as tmp:
             Path(tmp).write_text(json.dumps(plan.to_json(), sort_keys=True) + "\n",
                                  encoding="utf-8")
-    if args.report:
-        print(format_report(plan))
-        sys.stdout.flush()
+    if args.report:  # stdout, unless stdout carries the video
+        print(format_report(plan), file=sys.stderr if stream else sys.stdout, flush=True)
     if args.output:
         frames = render_plan(plan, args.output, progress=progress)
-        result(f"wrote {args.output}: {frames} frames, {len(scene.sprites)} sprite"
-               f"{'s' if len(scene.sprites) != 1 else ''}, cost {plan.stats['cost']:.4g}")
+        result_line(f"wrote {shown(args.output)}: {frames} frames, {len(scene.sprites)} "
+                    f"sprite{'s' if len(scene.sprites) != 1 else ''}, cost "
+                    f"{plan.stats['cost']:.4g}", args.output)
     return 0
 
 

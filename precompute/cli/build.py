@@ -226,7 +226,8 @@ def register(subparsers):
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sprites", help="a .sprites file from `vsprite extract`")
     p.add_argument("-o", "--output", metavar="VSB",
-                   help="output bundle (default: the input name with .vsb)")
+                   help="output bundle, or - for standard output (default: the input name "
+                        "with .vsb)")
     add_build_options(p)
     p.set_defaults(func=run)
 
@@ -234,18 +235,19 @@ def register(subparsers):
 def run(args):
     from pathlib import Path
 
-    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.cli.stdout import check_output, file_or_stdout, result_line, shown
     from vsprite.precompute.extract import load_sprites
 
     source = Path(args.sprites)
-    output = Path(args.output) if args.output else source.with_suffix(".vsb")
+    output = args.output or str(source.with_suffix(".vsb"))
     options_from_args(args)  # bad options fail before any work
-    check_inputs_and_outputs({"SPRITES": source}, {"-o": output})
-    check_output_path(output)
+    check_output({"SPRITES": source}, output, "a bundle")
     sprites = load_sprites(source)
     check_derived(sprites.meta, source)
     built = build_from_args(args, sprites, source=str(source))
     check_derived(built.meta, source)
-    built.save(output)
-    print(summary_line(built, output))  # the result: stdout (messages go to stderr)
+    with file_or_stdout(output, "bundle.vsb") as path:
+        built.save(path)
+    # The result: stdout (messages go to stderr), unless stdout carries the bundle.
+    result_line(summary_line(built, shown(output)), output)
     return 0

@@ -119,22 +119,22 @@ def register(subparsers):
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help="video file, animated GIF, or folder of numbered images")
     p.add_argument("-o", "--output", default=None, metavar="NAME.sprites",
-                   help="output sprites file (default: the input name with .sprites, "
-                        "beside it)")
+                   help="output sprites file, or - for standard output (default: the input "
+                        "name with .sprites, beside it)")
     add_extract_options(p)
     p.set_defaults(func=run)
 
 
 def run(args):
-    from vsprite.cli.conventions import derived_output, result
-    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.cli.stdout import check_output, file_or_stdout, result_line, shown
+    from vsprite.cli.conventions import derived_output
     from vsprite.precompute.extract import save_sprites
 
     if args.output is None:
         args.output = str(derived_output(args.input, ".sprites"))
-    check_inputs_and_outputs({"VIDEO": args.input}, {"-o": args.output})
-    check_output_path(args.output)  # before minutes of work, not after
+    check_output({"VIDEO": args.input}, args.output, "a .sprites file")  # before the work
     sprites = extract_from_args(args, args.input)
-    save_sprites(args.output, sprites.meta, sprites.arrays())
-    result(f"wrote {args.output}")
+    with file_or_stdout(args.output, "sprites.sprites") as path:
+        save_sprites(path, sprites.meta, sprites.arrays())
+    result_line(f"wrote {shown(args.output)}", args.output)
     return 0

@@ -36,7 +36,10 @@ def run(args):
     from vsprite.errors import VspriteError
     from vsprite.cli.conventions import bundle_file
     from vsprite.io import check_inputs_and_outputs
+    from vsprite.cli.stdout import refuse_stdout
 
+    refuse_stdout("--sheet", args.sheet, "the contact sheet")
+    refuse_stdout("--plots", args.plots, "plots (a folder of PNGs)", give="a folder name")
     args.file = str(bundle_file(args.file))  # 'default': the fish that ships
     check_inputs_and_outputs({"FILE": args.file}, {"--sheet": args.sheet, "--plots": args.plots})
     if args.sheet is not None:

@@ -24,7 +24,8 @@ def register(subparsers):
     p.add_argument("video", help="footage of the creature: a video file (any format FFmpeg "
                                  "reads), an animated GIF, or a folder of numbered images")
     p.add_argument("-o", "--output", metavar="VSB",
-                   help="output bundle (default: the video name with .vsb)")
+                   help="output bundle, or - for standard output (default: the video name "
+                        "with .vsb)")
     p.add_argument("--keep-sprites", metavar="SPRITES",
                    help="also write the extracted sprites to this .sprites file")
     try:
@@ -42,8 +43,10 @@ def register(subparsers):
 def run(args):
     from pathlib import Path
 
+    from vsprite.cli.stdout import check_output, file_or_stdout, refuse_stdout, result_line
+    from vsprite.cli.stdout import shown
     from vsprite.errors import VspriteError
-    from vsprite.io import check_inputs_and_outputs, check_output_path
+    from vsprite.io import check_output_path
     from vsprite.precompute.cli.build import (build_from_args, check_derived, options_from_args,
                                       summary_line)
 
@@ -52,11 +55,12 @@ def run(args):
     except ImportError:
         raise VspriteError("vsprite make: sprite extraction is not available in this "
                            "installation") from None
+    refuse_stdout("--keep-sprites", args.keep_sprites, "the kept sprites (-o - can carry the "
+                  "bundle)")
     video = Path(args.video)
-    output = Path(args.output) if args.output else video.with_suffix(".vsb")
+    output = args.output or str(video.with_suffix(".vsb"))
     options_from_args(args)  # bad build options fail before the extraction
-    check_inputs_and_outputs({"VIDEO": video}, {"-o": output, "--keep-sprites": args.keep_sprites})
-    check_output_path(output)
+    check_output({"VIDEO": video}, output, "a bundle", {"--keep-sprites": args.keep_sprites})
     if args.keep_sprites:
         check_output_path(args.keep_sprites)
     sprites = extract_from_args(args, video)
@@ -66,6 +70,8 @@ def run(args):
         save_sprites(args.keep_sprites, sprites.meta, sprites.arrays())
     built = build_from_args(args, sprites, source=str(video), command="make")
     check_derived(built.meta, video)
-    built.save(output)
-    print(summary_line(built, output))  # the result: stdout (messages go to stderr)
+    with file_or_stdout(output, "bundle.vsb") as path:
+        built.save(path)
+    # The result: stdout (messages go to stderr), unless stdout carries the bundle.
+    result_line(summary_line(built, shown(output)), output)
     return 0

@@ -33,7 +33,10 @@ def run(args):
     from vsprite.io import check_inputs_and_outputs, check_output_path
     from vsprite.cli.conventions import derived_output, result
     from vsprite.io import output_kind
+    from vsprite.cli.stdout import refuse_stdout
 
+    refuse_stdout("-o", args.output, "synthetic footage (its ground truth is written beside "
+                  "the video, named after it)")
     if args.output is None:
         args.output = str(derived_output(args.scene, ".mp4", here=True))
     folder = output_kind(args.output) == "png"

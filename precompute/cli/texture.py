@@ -47,7 +47,8 @@ def register(subparsers):
     p.add_argument("video", help="the clip (a video file, an animated GIF or a folder of images)")
     p.add_argument("-o", "--output", default=None, metavar="OUT",
                    help="output: .mp4 (or .mov .mkv .avi .webm), .gif, a folder name for "
-                        "PNGs, or NAME.vtx with --save-graph (default: beside the input, "
+                        "PNGs, or NAME.vtx with --save-graph; - for standard output (an MP4 "
+                        "stream, or the .vtx with --save-graph) (default: beside the input, "
                         "NAME-MODE.mp4, or NAME.vtx with --save-graph)")
     p.add_argument("--mode", choices=("random", "loop", "symmetric", "hybrid"),
                    default="random", help="playback mode (default random)")
@@ -162,11 +163,11 @@ def run(args):
     from pathlib import Path
 
     from vsprite.errors import VspriteError
-    from vsprite.io import check_inputs_and_outputs, check_output_path
     from vsprite.io import output_kind
     from vsprite.precompute.footage import footage_from_args
     from vsprite.precompute.texture import analyse, build_texture, output_sequence, write_video
 
+    from vsprite.cli.stdout import check_output, file_or_stdout, is_stdout, result_line, shown
     from vsprite.cli.conventions import derived_output
 
     options = options_from_args(args)
@@ -176,16 +177,13 @@ def run(args):
     output = args.output
     save_graph = args.save_graph or Path(output).suffix.lower() == ".vtx"
     if save_graph:
-        if Path(output).suffix.lower() != ".vtx":
+        if Path(output).suffix.lower() != ".vtx" and not is_stdout(output):
             raise VspriteError(f"{output}: --save-graph writes a video texture; name the "
                                f"output NAME.vtx")
-        check_inputs_and_outputs({"VIDEO": args.video}, {"-o": output})
-        check_output_path(output)
-    else:
-        folder = output_kind(output) == "png"
-        check_inputs_and_outputs({"VIDEO": args.video}, {"-o": output},
-                                 folders=("-o",) if folder else ())
-        check_output_path(output, directory=folder)
+        check_output({"VIDEO": args.video}, output, "a video texture")
+    else:  # -o -: a fragmented MP4 on standard output
+        check_output({"VIDEO": args.video}, output, "the video",
+                     folder=output_kind(output) == "png")
 
     footage = footage_from_args(args, args.video)
     frames = read_clip(footage)
@@ -196,19 +194,22 @@ def run(args):
     texture = build_texture(analysis, source=name, producer=producer,
                             frame_offset=footage.start)
     stats = analysis.statistics()
+    # The result line: stdout, unless stdout carries the output itself (then stderr).
     if save_graph:
-        texture.save(output)
-        print(f"{output}: video texture, {stats['frames']} frames, {stats['edges']} edges "
-              f"({stats['jumps']} jumps), mode {args.mode}" + _mode_note(stats))
+        with file_or_stdout(output, "texture.vtx") as path:
+            texture.save(path)
+        result_line(f"{shown(output)}: video texture, {stats['frames']} frames, "
+                    f"{stats['edges']} edges ({stats['jumps']} jumps), mode {args.mode}"
+                    + _mode_note(stats), output)
         return 0
     seq, cyclic = output_sequence(texture, args.seconds, seed=options.seed)
     written = write_video(texture, output, seq, cyclic=cyclic)
     cuts = len(seq.cuts())
     if cyclic and int(seq.frames[0]) != int(seq.frames[-1]) + 1:
         cuts += 1  # the jump from the last frame back to the first
-    print(f"{output}: {written} frames ({written / texture.fps:.1f} s at {texture.fps:g} fps) "
-          f"from {stats['frames']} source frames, mode {args.mode}, {cuts} jumps"
-          + _mode_note(stats))
+    result_line(f"{shown(output)}: {written} frames ({written / texture.fps:.1f} s at "
+                f"{texture.fps:g} fps) from {stats['frames']} source frames, mode "
+                f"{args.mode}, {cuts} jumps" + _mode_note(stats), output)
     return 0
 
 

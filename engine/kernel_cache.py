@@ -11,6 +11,10 @@ kernel source of the package instead: any change recompiles all of them once.
 
 The stamp covers the ``.py`` files that mention numba under the runtime
 (``vsprite``) and offline (``vsprite.precompute``) folders.
+
+Saving to the cache is best effort for vsprite's kernels: a full disk or a
+read-only cache folder is one warning, and the command goes on with the kernels
+it compiled (numba would raise, and a render whose output has room would fail).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.util
+import sys
 from pathlib import Path
 
 from numba.core import caching
@@ -91,7 +96,33 @@ def _locator(base):
             return super().from_function(py_func, py_file)
 
     Locator.__name__ = Locator.__qualname__ = f"Vsprite{base.__name__.lstrip('_')}"
+    Locator.vsprite = True
     return Locator
+
+
+_SAVE_FAILED: list[str] = []
+
+
+def _best_effort(save_overload):
+    """numba's ``Cache.save_overload``, where a failed save of one of vsprite's
+    kernels (a full disk, a read-only cache folder) is a warning, not the end of
+    the command: the kernel is compiled and runs; only the next start pays again."""
+
+    @functools.wraps(save_overload)
+    def save(self, sig, data):
+        try:
+            save_overload(self, sig, data)
+        except OSError as exc:
+            if not getattr(self._impl.locator, "vsprite", False) or exc.errno is None:
+                raise
+            if not _SAVE_FAILED:  # once per process: one cause, many kernels
+                _SAVE_FAILED.append(str(self._cache_path))
+                print(f"vsprite: warning: cannot save compiled kernels in "
+                      f"{self._cache_path} ({exc.strerror}); they will be compiled "
+                      f"again next time", file=sys.stderr)
+
+    save.vsprite_best_effort = True
+    return save
 
 
 def _install() -> None:
@@ -104,6 +135,8 @@ def _install() -> None:
     bases = [getattr(caching, n, None) or getattr(caching, "_" + n) for n in names]
     impl._locator_classes = [_locator(b) for b in bases] + list(impl._locator_classes)
     impl._vsprite_locators = True
+    if not getattr(caching.Cache.save_overload, "vsprite_best_effort", False):
+        caching.Cache.save_overload = _best_effort(caching.Cache.save_overload)
 
 
 _install()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["Limit", "MAX_SEED", "SEED"]
+__all__ = ["Limit", "MAX_SEED", "SEED", "SEARCH_LIMITS"]
 
 
 class Limit(NamedTuple):
@@ -23,23 +23,21 @@ class Limit(NamedTuple):
     integer: bool = False
     low_open: bool = False
 
-    def holds(self, value) -> bool:
-        """Whether ``value`` (an int or a finite float) lies inside."""
-        if self.integer and not float(value).is_integer():
-            return False
-        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
-            return False
-        return self.high is None or value <= self.high
-
-    def text(self) -> str:
-        """``[0, 4294967295]`` or ``(0, 86400]``, as help and errors show it."""
-        fmt = (lambda v: str(int(v))) if self.integer else (lambda v: f"{v:g}")
-        lo = "-inf" if self.low is None else fmt(self.low)
-        hi = "inf" if self.high is None else fmt(self.high)
-        return f"{'(' if self.low_open else '['}{lo}, {hi}]"
-
 
 #: Largest seed any command or file accepts (numpy's SeedSequence takes any int >=
 #: 0; the bound keeps the value a plain 32-bit number in every file's metadata).
 MAX_SEED = 2**32 - 1
 SEED = Limit(0, MAX_SEED, integer=True)
+
+#: The numbers of a scene's ``[search]`` table, which ``vsprite animate``'s options
+#: of the same names override.
+SEARCH_LIMITS = {
+    "beam_width": Limit(1, 4096, integer=True),
+    "iterations": Limit(0, 10**7, integer=True),
+    "turn": Limit(1, 10**6, integer=True),
+    "patience": Limit(1, 10**7, integer=True),
+    "time_budget": Limit(0, 86400, low_open=True),
+    "seed": SEED,
+    "table_size": Limit(2, 4096, integer=True),
+    "samples": Limit(1, 100000, integer=True),
+}

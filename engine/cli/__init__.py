@@ -11,7 +11,9 @@ import importlib
 import sys
 
 from ._parser import OneLineParser, print_interrupted
-from ._run import EXIT_INTERRUPTED, run_command
+from ._run import (EXIT_INTERRUPTED, EXIT_SYSTEM_ERROR, report_fault, run_command,
+                   settle_stdout)
+from ..io import STDOUT_NAME
 
 #: Modules defining one subcommand each: ``register(subparsers)`` adds a parser
 #: whose default ``func`` runs it. Keep imports in these modules cheap.
@@ -73,7 +75,14 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
         return EXIT_INTERRUPTED
     except SystemExit as exc:  # a bad option (its line is printed) or --help:
         # main() returns the exit status rather than raising, for callers in Python.
+        # --help and --version have printed: flushed here, so that a full or closed
+        # standard output is one line too, not Python's complaint at exit.
+        fault = _flush_stdout(prog)
+        if fault is not None:
+            return fault
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    except OSError as exc:  # --version or --help printing to a full or closed stdout
+        return _fault(exc, prog)
     func = getattr(args, "func", None)
     if func is None:
         parser.print_help()
@@ -84,6 +93,28 @@ def dispatch(parser: argparse.ArgumentParser, argv, prog: str) -> int:
     # Errors of the run read like argparse's: "vsprite make: error: ...".
     name = getattr(args, "command_name", None)
     return run_command(func, args, prog=f"{prog} {name}" if name else prog)
+
+
+def _flush_stdout(prog: str) -> int | None:
+    """Flush standard output; on a fault of the system, its one line and exit status."""
+    try:
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except OSError as exc:
+        return _fault(exc, prog)
+    return None
+
+
+def _fault(exc: OSError, prog: str) -> int:
+    """A fault of the system while the options were parsed (``--version > /dev/full``):
+    one line, as :func:`run_command` gives one during the work."""
+    if exc.errno is None:  # raised by Python code, not the system: a bug
+        raise exc
+    # Parsing only prints: a write error that names no file is standard output's.
+    exc.filename = exc.filename or STDOUT_NAME
+    report_fault(exc, prog)
+    settle_stdout(True)
+    return EXIT_SYSTEM_ERROR
 
 
 def main(argv=None) -> int:

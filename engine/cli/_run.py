@@ -31,9 +31,9 @@ EXIT_USER_ERROR = 2
 EXIT_SYSTEM_ERROR = 2
 EXIT_INTERRUPTED = 130
 
-#: How an ``OSError`` names standard output (``sys.stdout.name``); the video writer
-#: tags the errors of a stream to ``-o -`` with it.
-STDOUT_NAME = "<stdout>"
+# How an ``OSError`` names standard output (``sys.stdout.name``); the video writer
+# tags the errors of a stream to ``-o -`` with it.
+from ..io import STDOUT_NAME  # noqa: E402
 
 #: Errors that only a write can give: the line says "cannot write" even when the
 #: system did not say which file.

@@ -15,9 +15,7 @@ from __future__ import annotations
 import argparse
 import math
 
-#: Largest seed any command accepts (numpy's SeedSequence takes any int >= 0; the
-#: bound only keeps the value a plain 32-bit number in every file's metadata).
-MAX_SEED = 2**32 - 1
+from ..limits import SEED, Limit
 
 
 def picture_size(text: str, low: int = 16, high: int = 8192) -> tuple[int, int]:
@@ -119,7 +117,13 @@ def bounded(low=None, high=None, *, integer: bool = False, low_open: bool = Fals
 positive_int = bounded(1, 10**6, integer=True, name="positive_int")
 positive_float = bounded(0, 1e6, low_open=True, name="positive_float")
 nonnegative_float = bounded(0, 1e6, name="nonnegative_float")
-seed = bounded(0, MAX_SEED, integer=True, name="seed")
+def within(limit: Limit, name: str | None = None):
+    """:func:`bounded` by a limit declared in :mod:`vsprite.limits`."""
+    return bounded(limit.low, limit.high, integer=limit.integer, low_open=limit.low_open,
+                   name=name)
+
+
+seed = within(SEED, name="seed")
 #: A frame index of the footage (from 0); a day of footage at 240 fps fits.
 frame_number = bounded(0, 10**8, integer=True, name="frame_number")
 #: Frames per second of footage or of an output clip.

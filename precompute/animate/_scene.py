@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vsprite.errors import VspriteError
-from vsprite.limits import SEED, Limit
+from vsprite.limits import SEARCH_LIMITS, Limit
 
 from ._curves import CURVES, on_curve_count
 from ._toml_lines import format_path, key_lines, line_of
@@ -83,18 +83,6 @@ class ConstraintSpec:
         return self.name or f"{self.type}#{self.index}"
 
 
-#: The limits of each number in ``[search]``, the same as ``vsprite animate``'s
-#: options that override them (which read them from here).
-SEARCH_LIMITS = {
-    "beam_width": Limit(1, 4096, integer=True),
-    "iterations": Limit(0, 10**7, integer=True),
-    "turn": Limit(1, 10**6, integer=True),
-    "patience": Limit(1, 10**7, integer=True),
-    "time_budget": Limit(0, 86400, low_open=True),
-    "seed": SEED,
-    "table_size": Limit(2, 4096, integer=True),
-    "samples": Limit(1, 100000, integer=True),
-}
 #: A scene file is a page of text: larger is not a scene, and nested deeper than
 #: this it would make the TOML parser recurse until Python's stack runs out.
 MAX_SCENE_BYTES = 1 << 20

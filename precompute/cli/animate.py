@@ -23,7 +23,8 @@ examples:
 
 
 def register(subparsers):
-    from vsprite.cli.option_types import bounded, output_fps, picture_size, seed
+    from vsprite.cli.option_types import output_fps, picture_size, seed, within
+    from vsprite.limits import SEARCH_LIMITS
 
     p = subparsers.add_parser("animate", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -42,11 +43,11 @@ def register(subparsers):
                         "stderr with -o -)")
     group = p.add_argument_group("search (override the scene's [search] table)")
     group.add_argument("--seed", type=seed, help="random seed")
-    group.add_argument("--beam-width", type=bounded(1, 4096, integer=True), metavar="B",
+    group.add_argument("--beam-width", type=within(SEARCH_LIMITS["beam_width"]), metavar="B",
                        help="beam width")
-    group.add_argument("--iterations", type=bounded(0, 10**7, integer=True), metavar="N",
+    group.add_argument("--iterations", type=within(SEARCH_LIMITS["iterations"]), metavar="N",
                        help="hill-climbing replacements tried per sprite (0: beam only)")
-    group.add_argument("--time-budget", type=bounded(0, 86400, low_open=True), metavar="S",
+    group.add_argument("--time-budget", type=within(SEARCH_LIMITS["time_budget"]), metavar="S",
                        help="seconds of search at most")
     group.add_argument("--method", choices=("beam", "random"),
                        help="initial search: beam search or random play")
@@ -58,21 +59,9 @@ def register(subparsers):
 
 
 def _overrides(args):
-    from vsprite.errors import VspriteError
-
-    out = {}
-    checks = [("seed", "--seed", lambda v: v >= 0), ("beam_width", "--beam-width",
-                                                     lambda v: v >= 1),
-              ("iterations", "--iterations", lambda v: v >= 0),
-              ("time_budget", "--time-budget", lambda v: v > 0), ("method", "--method", None)]
-    for key, flag, ok in checks:
-        value = getattr(args, key)
-        if value is None:
-            continue
-        if ok is not None and not ok(value):
-            raise VspriteError(f"{flag} {value} is out of range")
-        out[key] = value
-    return out
+    """The [search] values given on the command line (their types checked the limits)."""
+    keys = ("seed", "beam_width", "iterations", "time_budget", "method")
+    return {key: getattr(args, key) for key in keys if getattr(args, key) is not None}
 
 
 def run(args):

@@ -52,3 +52,34 @@ def test_vsprite_kernels_are_cached_under_the_package_stamp():
     sources = kernel_cache.kernel_sources()
     assert ROOT / "engine" / "sim" / "_step.py" in sources
     assert ROOT / "precompute" / "graph" / "_values.py" in sources
+
+
+_COMPILE_ONE = """
+import numpy as np
+from vsprite.sim._choice import max_out_degree
+print(max_out_degree(np.array([0, 2, 5], np.int64)))
+"""
+
+
+def test_a_cache_that_cannot_be_written_is_one_warning_not_a_failure(tmp_path):
+    """A full disk (here: a 1 kB file-size limit) while numba saves a compiled
+    kernel: the kernel still runs, the command goes on, and one line says why the
+    next start will compile again."""
+    import resource
+    import signal
+    import subprocess
+    import sys
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past it fails (EFBIG)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1024, 1024))
+
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", _COMPILE_ONE], capture_output=True,
+                          text=True, env=env, preexec_fn=limit, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "3"
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("vsprite: warning: cannot save compiled "
+                                                   "kernels in "), done.stderr
+    assert not list((tmp_path / "cache").rglob("*.tmp.*"))  # nothing half-written

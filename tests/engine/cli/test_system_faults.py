@@ -53,7 +53,7 @@ def one_error_line(result, *needles) -> str:
     lines = [line for line in err.splitlines()
              if line.strip() and not line.startswith("vsprite: warning: ")]
     assert len(lines) == 1, err
-    assert re.match(r"vsprite [a-z]+: error: ", lines[0]), lines[0]
+    assert re.match(r"vsprite( [a-z]+)?: error: ", lines[0]), lines[0]
     for needle in needles:
         assert needle in lines[0], lines[0]
     return lines[0]
@@ -137,11 +137,13 @@ def test_a_file_size_limit_mid_write_is_one_line_and_leaves_nothing(command, inp
         assert (work / name).read_bytes() == b"an earlier output"
 
 
-def test_a_full_standard_output_is_one_line():
+@pytest.mark.parametrize("args", [("inspect", "default", "--json"), ("--version",)])
+def test_a_full_standard_output_is_one_line(args):
+    """Also while the options are parsed: --version prints before any command runs."""
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full")
     with open("/dev/full", "wb") as full:
-        result = vsprite("inspect", "default", "--json", stdout=full)
+        result = vsprite(*args, stdout=full)
     one_error_line(result, "standard output", "No space left on device")
 
 

@@ -9,9 +9,9 @@ import sys
 import pytest
 
 from vsprite.errors import VspriteError
-from vsprite.limits import MAX_SEED
+from vsprite.limits import MAX_SEED, SEARCH_LIMITS
 from vsprite.precompute.animate import load_scene, parse_scene
-from vsprite.precompute.animate._scene import MAX_SCENE_NESTING, SEARCH_LIMITS
+from vsprite.precompute.animate._scene import MAX_SCENE_NESTING
 
 SCENE = """
 [output]

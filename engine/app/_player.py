@@ -26,6 +26,9 @@ from ._framing import background_for, camera_for, foreground_for
 #: Controllers ``vsprite play --control`` offers, in the order C cycles them.
 CONTROLS = ("mouse", "keyboard", "flock")
 _COMPASS = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+#: The scripted pointer's spots by quarters of the picture's rows, lowest first:
+#: near, far, nearish, farish (:meth:`Player.scripted_spot`).
+_SPOT_BANDS = (0, 3, 1, 2)
 # The scripted keyboard of a headless clip: each compass direction, then free play.
 _KEY_SCRIPT = (("right",), ("right", "up"), ("up",), ("left", "up"), ("left",),
                ("left", "down"), ("down",), ("right", "down"), ())
@@ -154,6 +157,15 @@ class Player:
 
     def pointer_to_world(self, px: float, py: float):
         """The world point under pixel ``(px, py)`` on the first sprite's motion plane."""
+        point = self._plane_point(px, py)
+        if point is None:
+            return None
+        lo, hi = self.world.bounds
+        return np.clip(point, lo, hi)
+
+    def _plane_point(self, px: float, py: float):
+        """Where the ray through pixel ``(px, py)`` meets the first sprite's motion
+        plane, inside the tank or not; None where it never does (above the horizon)."""
         first = self.world.position[0]
         if self.world.plane == "image":
             point = self.camera.unproject_to_plane(px, py, plane_z=float(first[2]))
@@ -163,10 +175,7 @@ class Player:
                 return None
             t = (float(first[1]) - origin[1]) / ray[1]
             point = origin + t * ray if t > 0 else np.full(3, np.nan)
-        if not np.isfinite(point).all():
-            return None
-        lo, hi = self.world.bounds
-        return np.clip(point, lo, hi)
+        return point if np.isfinite(point).all() else None
 
     def goal_text(self) -> str:
         """The current goal, for the readout."""
@@ -203,20 +212,65 @@ class Player:
 
     def apply_scripted_input(self, t: float) -> None:
         """Headless stand-in for a person at time ``t`` seconds: the pointer jumps
-        to a new spot every 4 s; the keys walk round the compass, 1.5 s each."""
+        to a new spot every 4 s, near the camera and far from it in turn (see
+        :meth:`scripted_spot`); the keys walk round the compass, 1.5 s each."""
         if self.control == "mouse":
             slot = int(t // 4.0)
             if getattr(self, "_slot", None) != slot:
                 self._slot = slot
-                lo, hi = (np.asarray(b, np.float64) for b in self.world.bounds)
-                spot = self._rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
-                spot[2] = self.world.position[0][2]  # on the fish's own plane
-                if self.world.plane == "ground":
-                    spot[1] = self.world.position[0][1]
-                self._pointer = spot
+                self._pointer = self.scripted_spot(slot)
             self.world.set_pointer(self._pointer)
         elif self.control == "keyboard":
             self.world.set_keys(_KEY_SCRIPT[int(t // 1.5) % len(_KEY_SCRIPT)])
+
+    def scripted_spot(self, slot: int) -> np.ndarray:
+        """The scripted pointer's spot number ``slot``: a seeded pick among the
+        points of the motion plane the camera shows (:meth:`visible_spots`), by
+        their row in the picture from the lowest quarter, the highest, the second
+        lowest and the second highest in turn. On a floor that is near the camera,
+        far, nearish, farish: a walker grows and shrinks over a clip instead of
+        staying where the tank's middle is, which perspective puts far away."""
+        spots = self.visible_spots()
+        if not len(spots):
+            return self._middle_spot()
+        rows = self.camera.project(spots)[:, 1]
+        quarters = np.array_split(np.argsort(-rows), 4)  # lowest in the picture first
+        band = quarters[_SPOT_BANDS[slot % len(_SPOT_BANDS)]]
+        if not len(band):  # fewer than four spots
+            band = quarters[0]
+        return spots[band[self._rng.integers(len(band))]].copy()
+
+    def visible_spots(self, across: int = 12) -> np.ndarray:
+        """Points of the first sprite's motion plane under an ``across`` x ``across``
+        grid of pixels spread over the picture, kept where they are inside the tank
+        and clear of its walls (where a creature steers away): ``(N, 3)``."""
+        w, h = self.size
+        fractions = (np.arange(across) + 0.5) / across
+        points = [self._plane_point(fx * w, fy * h) for fy in fractions for fx in fractions]
+        points = np.array([p for p in points if p is not None]).reshape(-1, 3)
+        lo, hi = self._clear_of_walls()
+        inside = ((points >= lo) & (points <= hi)).all(axis=1)
+        return points[inside]
+
+    def _clear_of_walls(self):
+        """The tank less a tenth of its wall margin (where a creature steers away) on
+        the motion plane's two axes, at most a fifth of the tank each side. Only a
+        tenth: near a floor's camera a world unit is many pixels, and the whole
+        margin would keep the pointer off the bottom of the picture."""
+        lo, hi = (np.asarray(b, np.float64) for b in self.world.bounds)
+        inset = np.minimum(0.1 * self.world.wall_margin, 0.2 * (hi - lo))
+        inset[1 if self.world.plane == "ground" else 2] = 0.0  # across the plane: none
+        return lo + inset, hi - inset
+
+    def _middle_spot(self) -> np.ndarray:
+        """A seeded spot in the middle half of the tank, on the first sprite's plane:
+        the pointer's spot when the camera shows none of the plane."""
+        lo, hi = (np.asarray(b, np.float64) for b in self.world.bounds)
+        spot = self._rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
+        spot[2] = self.world.position[0][2]  # on the fish's own plane
+        if self.world.plane == "ground":
+            spot[1] = self.world.position[0][1]
+        return spot
 
     # -- headless -------------------------------------------------------------------
     def frames(self, ctx, count: int, fps: float | None = None):

@@ -22,6 +22,9 @@ import re
 import sys
 
 from ..errors import VspriteError
+# How an ``OSError`` names standard output (``sys.stdout.name``); the video writer
+# tags the errors of a stream to ``-o -`` with it.
+from ..io import STDOUT_NAME
 
 EXIT_USER_ERROR = 2
 #: A fault of the system (full disk, no permission, read-only filesystem, a closed
@@ -31,9 +34,6 @@ EXIT_USER_ERROR = 2
 EXIT_SYSTEM_ERROR = 2
 EXIT_INTERRUPTED = 130
 
-# How an ``OSError`` names standard output (``sys.stdout.name``); the video writer
-# tags the errors of a stream to ``-o -`` with it.
-from ..io import STDOUT_NAME  # noqa: E402
 
 #: Errors that only a write can give: the line says "cannot write" even when the
 #: system did not say which file.

@@ -28,7 +28,8 @@ def register(subparsers):
 
     p = subparsers.add_parser("play", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_scene_options(p, default_control="mouse")
+    add_scene_options(p, default_control="mouse",
+                      play_note="; shrunk to fit the screen")
     p.add_argument("--frames", type=frame_count, default=None,
                    help="stop after this many frames (default: run until closed)")
     p.add_argument("--hud", action=argparse.BooleanOptionalAction, default=True,
@@ -46,11 +47,10 @@ def register(subparsers):
 def run(args):
     from ..app import NoDisplayError, Window
     from ..app import build_while_drawing
-    from ..bundle import load_bundle
     from ..io import check_inputs_and_outputs
     from ..io import output_kind
     from .conventions import output_dir, result
-    from ._options import bundle_inputs, bundle_paths, make_player, render_clip
+    from ._options import bundle_inputs, load_bundles, make_player, render_clip
     from .stdout import refuse_stdout
 
     refuse_stdout("--fallback-output", args.fallback_output, "the clip of a machine without "
@@ -63,8 +63,10 @@ def run(args):
                              folders=("--fallback-output",) if folder else ())
 
     # The bundle is read (and a bad one refused) before any window opens.
-    bundles = [load_bundle(path) for path in bundle_paths(args)]
+    bundles = load_bundles(args)
     bundle = bundles if len(bundles) > 1 else bundles[0]
+    if args.size is None:
+        args.size = window_picture(bundles[0])
     try:
         window = Window(size=args.size,
                         title="vsprite: " + " + ".join(b.path.name for b in bundles))
@@ -88,6 +90,57 @@ def run(args):
         player.resize(window.framebuffer_size)
         player.run_window(window, max_frames=args.frames, screenshot_dir=output_dir())
     return 0
+
+
+#: Share of the screen's work area a window may take: room for its title bar and
+#: borders, which the work area does not count.
+_SCREEN_SHARE = 0.9
+#: The long side of the picture when no screen can be measured (no display: the
+#: headless clip), so that footage of a big camera does not make a huge clip.
+_UNKNOWN_SCREEN_SIDE = 1280
+
+
+def window_picture(bundle) -> tuple[int, int]:
+    """The window ``play`` opens with no ``--size``: the bundle's footage picture
+    (:func:`~vsprite.cli._options.footage_picture`) shrunk, keeping its aspect, to
+    fit the screen (never enlarged: the window can be resized)."""
+    from ._options import even_picture, footage_picture
+
+    screen = _screen_size()
+    if screen is None:
+        box = (_UNKNOWN_SCREEN_SIDE, _UNKNOWN_SCREEN_SIDE)
+    else:
+        box = (_SCREEN_SHARE * screen[0], _SCREEN_SHARE * screen[1])
+    return even_picture(footage_picture(bundle), box)
+
+
+def _screen_size():
+    """The primary monitor's work area (its video mode if the work area is unknown),
+    in the units a window's size is given in; None with no display or no monitor."""
+    from ..app import display_available
+
+    if not display_available():
+        return None
+    try:
+        import glfw
+
+        # Quiet: a display that cannot be used is reported once, by the Window.
+        glfw.set_error_callback(lambda code, text: None)
+        if not glfw.init():
+            return None
+        try:
+            monitor = glfw.get_primary_monitor()
+            if not monitor:
+                return None
+            _x, _y, width, height = glfw.get_monitor_workarea(monitor)
+            if width <= 0 or height <= 0:
+                mode = glfw.get_video_mode(monitor)
+                width, height = mode.size.width, mode.size.height
+        finally:
+            glfw.terminate()  # no window is open yet; Window starts glfw again
+    except Exception:  # a glfw without monitors or a broken display: no screen known
+        return None
+    return (width, height) if width > 0 and height > 0 else None
 
 
 def _warm_up(player) -> None:

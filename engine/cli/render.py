@@ -6,8 +6,10 @@ HELP = "render a bundle headless to mp4, GIF or a folder of PNGs"
 DESCRIPTION = """\
 Render the demo tank headless (no window needed) to a video file. The output
 format follows the name: .mp4 (or .mov .mkv .webm .avi), .gif, or a folder name
-for numbered PNGs; -o - streams a fragmented MP4 to standard output. Mouse and
-keyboard control are played by a seeded script.
+for numbered PNGs; -o - streams a fragmented MP4 to standard output. The picture
+is the footage's own, its size and aspect (1280x720 for the fish), unless --size
+is given. Mouse and keyboard control are played by a seeded script: the pointer
+visits the near and the far part of the tank in turn.
 
 examples:  vsprite render --control flock --count 200 --frames 300 -o school.mp4
            vsprite render --frames 300 -o - | ffplay -

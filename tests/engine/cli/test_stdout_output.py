@@ -155,24 +155,7 @@ def test_animate_streams_a_video_and_reports_on_stderr(tmp_path):
 
 # ----------------------------------------------------------------- files are copied
 
-@pytest.fixture(scope="module")
-def sprites_file(tmp_path_factory):
-    from vsprite.precompute.extract import save_sprites
-    from vsprite.precompute.graph.synthetic import swimming_sprites
-
-    path = tmp_path_factory.mktemp("stdout") / "fish.sprites"
-    s = swimming_sprites(300, tile=24, seed=5)
-    save_sprites(path, s.meta, s.arrays())
-    return path
-
-
-@pytest.fixture(scope="module")
-def small_tank(tmp_path_factory):
-    from vsprite.assets.synth import write_fishtank
-
-    path = tmp_path_factory.mktemp("stdout") / "tank.mp4"
-    write_fishtank(path, frames=60, seed=4, size=(240, 180))
-    return path
+# sprites_file and small_tank: tests/engine/cli/conftest.py
 
 
 def _written_file(result, tmp_path, name):

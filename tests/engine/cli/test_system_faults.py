@@ -65,24 +65,7 @@ def listing(folder) -> list[str]:
 
 # ----------------------------------------------------------------- inputs
 
-@pytest.fixture(scope="module")
-def sprites_file(tmp_path_factory):
-    from vsprite.precompute.extract import save_sprites
-    from vsprite.precompute.graph.synthetic import swimming_sprites
-
-    path = tmp_path_factory.mktemp("faults") / "fish.sprites"
-    s = swimming_sprites(400, tile=24, seed=5)
-    save_sprites(path, s.meta, s.arrays())
-    return path
-
-
-@pytest.fixture(scope="module")
-def small_tank(tmp_path_factory):
-    from vsprite.assets.synth import write_fishtank
-
-    path = tmp_path_factory.mktemp("faults") / "tank.mp4"
-    write_fishtank(path, frames=60, seed=4, size=(240, 180))
-    return path
+# sprites_file and small_tank: tests/engine/cli/conftest.py
 
 
 #: Each command, and how big its output is: the first run (unlimited) writes it

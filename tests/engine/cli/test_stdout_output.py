@@ -173,8 +173,8 @@ def test_build_copies_the_bundle_to_stdout(sprites_file, tmp_path, private_tmp):
     work.mkdir()
     result = vsprite("build", sprites_file, "-o", "-", cwd=work, tmpdir=private_tmp)
     path, err = _written_file(result, tmp_path, "piped.vsb")
-    assert load_bundle(path).n_sprites == 300
-    assert err.startswith("standard output: 300 sprites")  # the result line, on stderr
+    assert load_bundle(path).n_sprites == 400  # the sprites_file of conftest.py
+    assert err.startswith("standard output: 400 sprites")  # the result line, on stderr
     assert os.listdir(work) == [] and os.listdir(private_tmp) == []
 
 

@@ -24,7 +24,7 @@ import sys
 from ..errors import VspriteError
 # How an ``OSError`` names standard output (``sys.stdout.name``); the video writer
 # tags the errors of a stream to ``-o -`` with it.
-from ..io import STDOUT_NAME
+from ..io import STDOUT_NAME, finished_count, finished_outputs
 
 EXIT_USER_ERROR = 2
 #: A fault of the system (full disk, no permission, read-only filesystem, a closed
@@ -54,8 +54,6 @@ def run_command(func, args, prog: str = "vsprite") -> int:
     rather than by the interpreter at exit. Any other exception is a bug and
     propagates.
     """
-    from ..io import finished_count
-
     mark = finished_count()
     original = sys.stdout
     named = sys.stdout = _NamedStdout(original) if original is not None else None
@@ -354,8 +352,6 @@ def _files_in(value):
 
 def _written_note(mark: int) -> str:
     """After a fault: the outputs that were complete before it, if any."""
-    from ..io import finished_outputs
-
     done = [] if mark is None else _still_there(finished_outputs(mark))
     if not done:
         return ""
@@ -364,8 +360,6 @@ def _written_note(mark: int) -> str:
 
 def _what_was_written(mark: int) -> str:
     """The truth after Ctrl-C: outputs already complete stay, nothing else changed."""
-    from ..io import finished_outputs
-
     done = _still_there(finished_outputs(mark))
     if not done:
         return "no output was written (existing files are unchanged)"

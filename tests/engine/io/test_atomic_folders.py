@@ -16,17 +16,9 @@ from vsprite.errors import VspriteError
 from vsprite.io import atomic_output, open_video_writer
 from vsprite.io._atomic import MARKER, remove_stale_temporaries
 
-
-def _write_frames(path, n, value=0):
-    with open_video_writer(path, fps=10) as writer:
-        for i in range(n):
-            writer.write(np.full((16, 16, 3), (value + i) % 256, np.uint8))
+from folder_testkit import snapshot, write_frames
 
 
-def _snapshot(folder):
-    """Every file under ``folder`` (relative path -> bytes)."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}
 
 
 def _dead_pid():
@@ -37,7 +29,7 @@ def _dead_pid():
 
 
 def test_a_png_folder_carries_a_marker_listing_what_vsprite_wrote(tmp_path):
-    _write_frames(tmp_path / "frames", 3)
+    write_frames(tmp_path / "frames", 3)
     marker = json.loads((tmp_path / "frames" / MARKER).read_text())
     assert marker["written_by"] == "vsprite" and marker["kind"] == "png-frames"
     assert sorted(marker["files"]) == [f"frame_{i:05d}.png" for i in range(3)]
@@ -48,8 +40,8 @@ def test_a_png_folder_carries_a_marker_listing_what_vsprite_wrote(tmp_path):
 
 def test_an_earlier_vsprite_folder_is_replaced_whole(tmp_path):
     out = tmp_path / "frames"
-    _write_frames(out, 5)
-    _write_frames(out, 2, value=100)
+    write_frames(out, 5)
+    write_frames(out, 2, value=100)
     assert sorted(p.name for p in out.glob("*.png")) == ["frame_00000.png", "frame_00001.png"]
     assert sorted(os.listdir(tmp_path)) == ["frames"]  # no temporaries, no old folder
 
@@ -57,13 +49,13 @@ def test_an_earlier_vsprite_folder_is_replaced_whole(tmp_path):
 @pytest.mark.parametrize("extra", ["notes.txt", "sub/inner.txt", "frame_00099.png"])
 def test_a_folder_holding_anything_of_the_users_is_refused_and_kept(tmp_path, extra):
     out = tmp_path / "frames"
-    _write_frames(out, 2)
+    write_frames(out, 2)
     (out / extra).parent.mkdir(exist_ok=True)
     (out / extra).write_text("mine")
-    before = _snapshot(out)
+    before = snapshot(out)
     with pytest.raises(VspriteError, match="did not write"):
-        _write_frames(out, 1)
-    assert _snapshot(out) == before
+        write_frames(out, 1)
+    assert snapshot(out) == before
     assert (out / extra).read_text() == "mine"
 
 
@@ -72,25 +64,25 @@ def test_a_folder_without_a_marker_is_refused(tmp_path):
     out.mkdir()
     (out / "frame_00000.png").write_bytes(b"the user's own picture")
     with pytest.raises(VspriteError, match="photos: the folder exists and holds files"):
-        _write_frames(out, 1)
+        write_frames(out, 1)
     assert (out / "frame_00000.png").read_bytes() == b"the user's own picture"
 
 
 def test_an_empty_folder_may_be_filled(tmp_path):
     (tmp_path / "frames").mkdir()
-    _write_frames(tmp_path / "frames", 2)
+    write_frames(tmp_path / "frames", 2)
     assert len(list((tmp_path / "frames").glob("*.png"))) == 2
 
 
 def test_an_error_while_writing_leaves_the_old_folder_untouched(tmp_path):
     out = tmp_path / "frames"
-    _write_frames(out, 4)
-    before = _snapshot(out)
+    write_frames(out, 4)
+    before = snapshot(out)
     with pytest.raises(RuntimeError):
         with open_video_writer(out, fps=10) as writer:
             writer.write(np.zeros((16, 16, 3), np.uint8))
             raise RuntimeError("boom")
-    assert _snapshot(out) == before
+    assert snapshot(out) == before
     assert sorted(os.listdir(tmp_path)) == ["frames"]
 
 
@@ -132,12 +124,12 @@ def test_an_old_folder_parked_mid_swap_is_put_back(tmp_path):
     # A run killed between the two renames of the fallback swap (filesystems without
     # renameat2): the old output is parked under a temporary name, the path is empty.
     out = tmp_path / "frames"
-    _write_frames(out, 3)
-    before = _snapshot(out)
+    write_frames(out, 3)
+    before = snapshot(out)
     parked = tmp_path / f".frames.vsprite-{_dead_pid()}-abcd1234.old"
     os.rename(out, parked)
     remove_stale_temporaries(out)
-    assert _snapshot(out) == before and not parked.exists()
+    assert snapshot(out) == before and not parked.exists()
 
 
 def test_a_filesystem_that_refuses_the_write_is_one_line(tmp_path):
@@ -148,7 +140,7 @@ def test_a_filesystem_that_refuses_the_write_is_one_line(tmp_path):
         with atomic_output("/proc/out.mp4") as tmp:
             tmp.write_bytes(b"x")
     with pytest.raises(VspriteError, match="cannot write output"):
-        _write_frames("/proc/frames", 1)
+        write_frames("/proc/frames", 1)
 
 
 def test_an_error_inside_the_temporary_is_one_line(tmp_path):

@@ -25,19 +25,11 @@ from vsprite.io import atomic_output, check_output_path, open_video_writer
 from vsprite.io import _atomic
 from vsprite.io._atomic import MARKER, remove_stale_temporaries
 
+from folder_testkit import snapshot, write_frames
+
 VSPRITE = [sys.executable, "-m", "vsprite.precompute"]
 
 
-def _write_frames(path, n, value=0):
-    with open_video_writer(path, fps=10) as writer:
-        for i in range(n):
-            writer.write(np.full((16, 16, 3), (value + i) % 256, np.uint8))
-
-
-def _snapshot(folder):
-    """Every file under ``folder`` (relative path -> bytes)."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}
 
 
 def _record(data: bytes) -> dict:
@@ -76,21 +68,21 @@ def test_a_forged_marker_of_the_old_kind_no_longer_deletes_a_users_file(tmp_path
     folder = _users_folder(tmp_path)
     (folder / MARKER).write_text(json.dumps({"written_by": "vsprite", "kind": "png-frames",
                                              "files": ["holiday.jpg"]}))
-    before = _snapshot(folder)
+    before = snapshot(folder)
     line = _one_line(_render(folder))
     assert f"{folder}: the folder's {MARKER} records no sizes or hashes" in line
     assert "delete the folder yourself or choose another name" in line
-    assert _snapshot(folder) == before
+    assert snapshot(folder) == before
     assert sorted(os.listdir(tmp_path)) == ["mine"]  # no temporaries left either
 
 
 def test_a_forged_marker_with_a_made_up_hash_is_refused_and_the_file_kept(tmp_path):
     folder = _users_folder(tmp_path)
     _marker(folder, {"holiday.jpg": {"size": len(b"the user's photo"), "sha256": "0" * 64}})
-    before = _snapshot(folder)
+    before = snapshot(folder)
     line = _one_line(_render(folder))
     assert f"{folder}: 'holiday.jpg' is not the file vsprite wrote" in line
-    assert _snapshot(folder) == before
+    assert snapshot(folder) == before
     with pytest.raises(VspriteError, match="is not the file vsprite wrote"):
         check_output_path(folder, directory=True)
 
@@ -103,11 +95,11 @@ def test_a_marker_that_is_not_valid_is_refused(tmp_path, files):
     folder = _users_folder(tmp_path)
     (tmp_path / "outside.txt").write_bytes(b"x")
     _marker(folder, files)
-    before = _snapshot(tmp_path)
+    before = snapshot(tmp_path)
     with pytest.raises(VspriteError, match=r"mine: the folder's \.vsprite-output\.json (is "
                                            r"not a valid|records no sizes)"):
-        _write_frames(folder, 1)
-    assert _snapshot(tmp_path) == before
+        write_frames(folder, 1)
+    assert snapshot(tmp_path) == before
 
 
 def test_a_listed_link_to_a_users_file_is_refused_even_with_the_right_hash(tmp_path):
@@ -119,7 +111,7 @@ def test_a_listed_link_to_a_users_file_is_refused_even_with_the_right_hash(tmp_p
     _marker(folder, {"frame_00000.png": _record(b"keep me")})
     with pytest.raises(VspriteError, match="'frame_00000.png' is not the file vsprite wrote "
                                            r"\(it is now a link or special file\)"):
-        _write_frames(folder, 1)
+        write_frames(folder, 1)
     assert target.read_bytes() == b"keep me" and os.path.islink(folder / "frame_00000.png")
 
 
@@ -151,26 +143,26 @@ def test_a_marker_that_is_a_fifo_is_refused_without_blocking(tmp_path):
 @pytest.mark.parametrize("edit", ["same size", "longer", "shorter"])
 def test_a_file_edited_after_vsprite_wrote_it_is_refused_and_kept(tmp_path, edit):
     out = tmp_path / "frames"
-    _write_frames(out, 3)
+    write_frames(out, 3)
     frame = out / "frame_00001.png"
     data = frame.read_bytes()
     frame.write_bytes({"same size": data[:-1] + bytes([data[-1] ^ 1]),
                        "longer": data + b"the user's notes",
                        "shorter": data[:10]}[edit])
-    before = _snapshot(out)
+    before = snapshot(out)
     with pytest.raises(VspriteError, match=r"frames: 'frame_00001\.png' is not the file "
                                            r"vsprite wrote \(its size or contents changed"):
-        _write_frames(out, 2, value=100)
-    assert _snapshot(out) == before
+        write_frames(out, 2, value=100)
+    assert snapshot(out) == before
     assert sorted(os.listdir(tmp_path)) == ["frames"]
     line = _one_line(_render(out))
     assert "'frame_00001.png' is not the file vsprite wrote" in line
-    assert _snapshot(out) == before
+    assert snapshot(out) == before
 
 
 def test_an_edit_during_the_work_is_caught_at_the_swap(tmp_path):
     out = tmp_path / "frames"
-    _write_frames(out, 3)
+    write_frames(out, 3)
     with pytest.raises(VspriteError, match="'frame_00002.png' is not the file vsprite wrote"):
         with open_video_writer(out, fps=10) as writer:
             writer.write(np.zeros((16, 16, 3), np.uint8))
@@ -182,7 +174,7 @@ def test_an_edit_during_the_work_is_caught_at_the_swap(tmp_path):
 
 def test_a_file_added_during_the_work_is_caught_at_the_swap(tmp_path):
     out = tmp_path / "frames"
-    _write_frames(out, 2)
+    write_frames(out, 2)
     with pytest.raises(VspriteError, match=r"holds files vsprite did not write \(such as "
                                            r"'notes\.txt'\)"):
         with atomic_output(out, directory=True) as tmp:
@@ -197,7 +189,7 @@ def test_a_file_changed_between_the_check_and_the_removal_is_kept_aside(tmp_path
     # The narrowest window: after the swap-time check, before the old folder's files
     # are removed. Each is removed only if it is still the very file checked.
     out = tmp_path / "frames"
-    _write_frames(out, 3)
+    write_frames(out, 3)
     swap = _atomic._swap_in_folder
 
     def swap_then_edit(tmp, path):
@@ -206,7 +198,7 @@ def test_a_file_changed_between_the_check_and_the_removal_is_kept_aside(tmp_path
         return old
 
     monkeypatch.setattr(_atomic, "_swap_in_folder", swap_then_edit)
-    _write_frames(out, 1, value=50)
+    write_frames(out, 1, value=50)
     assert sorted(p.name for p in out.glob("*.png")) == ["frame_00000.png"]
     kept = tmp_path / "frames.kept"
     assert sorted(os.listdir(kept)) == [MARKER, "frame_00001.png"]
@@ -219,8 +211,8 @@ def test_a_file_changed_between_the_check_and_the_removal_is_kept_aside(tmp_path
 
 def test_a_genuine_earlier_output_is_replaced(tmp_path):
     out = tmp_path / "frames"
-    _write_frames(out, 5)
-    _write_frames(out, 2, value=100)
+    write_frames(out, 5)
+    write_frames(out, 2, value=100)
     assert sorted(p.name for p in out.glob("*.png")) == ["frame_00000.png", "frame_00001.png"]
     assert sorted(os.listdir(tmp_path)) == ["frames"]
     marker = json.loads((out / MARKER).read_text())
@@ -245,10 +237,10 @@ def test_a_stale_swapped_out_folder_loses_only_what_its_marker_proves(tmp_path):
     out = tmp_path / "frames"
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
-    _write_frames(tmp_path / "a", 2)
+    write_frames(tmp_path / "a", 2)
     parked = tmp_path / f".frames.vsprite-{dead.pid}-abcd1234.tmp"
     os.rename(tmp_path / "a", parked)
-    _write_frames(tmp_path / "b", 1)  # a second killed run's, with a user's file put in
+    write_frames(tmp_path / "b", 1)  # a second killed run's, with a user's file put in
     (tmp_path / "b" / "notes.txt").write_text("mine")
     stale_user = tmp_path / f".frames.vsprite-{dead.pid}-efgh5678.tmp"
     os.rename(tmp_path / "b", stale_user)
